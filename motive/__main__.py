@@ -1,0 +1,5 @@
+import sys
+
+from motive.cli.main import main
+
+sys.exit(main())

@@ -1,0 +1,1 @@
+"""The ``motive`` command line."""
