@@ -16,7 +16,6 @@ from motive.messages import (
     CameraInfo,
     Clock,
     ClockAck,
-    ErrorReply,
     GripperCommand,
     GripperState,
     Image,
@@ -145,6 +144,60 @@ SIM_TRUTH = KeyDef("sim/truth", SimTruth, QoS.RELIABLE, Side.SIM, "ground truth"
 SIM_EVENTS = KeyDef("sim/events", SimEvent, QoS.RELIABLE, Side.SIM, "scenario events")
 SIM_RESET = KeyDef(
     "sim/reset", SimResetRequest, QoS.QUERY, Side.SIM, "reset the world", reply=SimResetReply
+)
+
+# --- long-term memory (docs/contract.md section 7) ----------------------------
+from motive.messages import ltm as _ltm  # noqa: E402
+
+LTM_GRAPH = KeyDef(
+    "ltm/graph", _ltm.LtmGraphRequest, QoS.QUERY, Side.COGNITIVE,
+    "read the drive-goal graph with all goals and policies", reply=_ltm.LtmGraph,
+)
+LTM_GOAL = KeyDef(
+    "ltm/goal", _ltm.LtmGetRequest, QoS.QUERY, Side.COGNITIVE,
+    "read one goal with its edges and contexts", reply=_ltm.LtmGoalDetail,
+)
+LTM_GOALS = KeyDef(
+    "ltm/goals", _ltm.LtmListRequest, QoS.QUERY, Side.COGNITIVE, "list goals", reply=_ltm.LtmGoalList
+)
+LTM_POLICIES = KeyDef(
+    "ltm/policies", _ltm.LtmListRequest, QoS.QUERY, Side.COGNITIVE, "list policies",
+    reply=_ltm.LtmPolicyList,
+)
+LTM_MODELS = KeyDef(
+    "ltm/models", _ltm.LtmListRequest, QoS.QUERY, Side.COGNITIVE,
+    "list utility and world models (without weights)", reply=_ltm.LtmModelList,
+)
+LTM_MODEL = KeyDef(
+    "ltm/model", _ltm.LtmGetRequest, QoS.QUERY, Side.COGNITIVE, "read one model with its weights",
+    reply=_ltm.LtmModelReply,
+)
+LTM_CONTEXTS = KeyDef(
+    "ltm/contexts", _ltm.LtmListRequest, QoS.QUERY, Side.COGNITIVE,
+    "policy success/failure counts per goal and context", reply=_ltm.LtmContextList,
+)
+LTM_WRITE = KeyDef(
+    "ltm/write", _ltm.LtmWrite, QoS.QUERY, Side.COGNITIVE,
+    "transactional knowledge write; replied after commit", reply=_ltm.LtmWriteReply,
+)
+LTM_CHANGES = KeyDef(
+    "ltm/changes", _ltm.LtmChange, QoS.RELIABLE, Side.COGNITIVE, "committed knowledge changes"
+)
+LTM_CHANGES_SINCE = KeyDef(
+    "ltm/changes/since", _ltm.LtmChangesRequest, QoS.QUERY, Side.COGNITIVE,
+    "committed changes after a sequence number (catch-up)", reply=_ltm.LtmChangeList,
+)
+LTM_EPISODES = KeyDef(
+    "ltm/episodes", _ltm.LtmEpisodeBatch, QoS.QUERY, Side.COGNITIVE,
+    "append a batch of episodes to the log", reply=_ltm.LtmEpisodeAck,
+)
+LTM_EPISODES_READ = KeyDef(
+    "ltm/episodes/read", _ltm.LtmEpisodesRequest, QoS.QUERY, Side.COGNITIVE,
+    "read the episode log", reply=_ltm.LtmEpisodeList,
+)
+LTM_STATS = KeyDef(
+    "ltm/stats", _ltm.LtmStatsRequest, QoS.QUERY, Side.COGNITIVE,
+    "counts, sequence number and rejected writes of the memory", reply=_ltm.LtmStats,
 )
 
 ALL_KEYS: tuple[KeyDef, ...] = tuple(v for v in dict(globals()).values() if isinstance(v, KeyDef))
