@@ -90,7 +90,6 @@ def test_query_replies_and_errors(stack: Stack) -> None:
         with pytest.raises(QueryError) as err:
             client.query(K.SIM_RESET, SimResetRequest(seed=-2))
         assert err.value.code == "bad_seed"
-        client.session.get  # the raw session stays usable
         with pytest.raises(QueryError) as err:
             client.query(K.SIM_RESET, ClockAck(tick=1, service="x"))  # wrong schema
         assert err.value.code == "bad_schema" and "$.schema" in err.value.message
