@@ -1,0 +1,130 @@
+"""Scoring a run from its timeline: counts, event times and the Fig. 10 stages.
+
+Every figure here is computed from what the external observer saw (sim/truth,
+sim/events, motivation and policy messages). Nothing is assumed.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from experiments.plots import presence_spans
+
+
+def _first(events: list[dict[str, Any]], kind: str, **match: str) -> int | None:
+    for e in events:
+        if e["kind"] == kind and all(e.get(k) == v or e.get("detail", {}).get(k) == v
+                                     for k, v in match.items()):
+            return int(e["tick"])
+    return None
+
+
+def _achieved(data: dict[str, Any], goal: str, start: int = -1, end: int = 10**9) -> list[int]:
+    return [
+        int(e["tick"])
+        for e in data["motivation_events"]
+        if e["kind"] == "goal_achieved" and e["goal_id"] == goal and start <= e["tick"] < end
+    ]
+
+
+def _edge_learned(data: dict[str, Any], parent: str, child: str) -> int | None:
+    """Tick at which the sub-goal edge child -> parent (child is a sub-goal of parent) was learned."""
+    for e in data["motivation_events"]:
+        if e["kind"] != "edge_learned":
+            continue
+        d = e.get("detail", {})
+        pair = {str(d.get("subgoal", "")), str(d.get("goal", "")), str(e.get("goal_id", ""))}
+        if child in pair and parent in pair:
+            return int(e["tick"])
+    return None
+
+
+def operational_summary(data: dict[str, Any]) -> dict[str, Any]:
+    """The summary.json of the operational run, with the Fig. 10 stages checked."""
+    ticks = data["ticks"]
+    sev = data["sim_events"]
+    last = ticks[-1] if ticks else {}
+    verifier = presence_spans(ticks, "verifier")
+    collector = presence_spans(ticks, "collector")
+    removed = _first(sev, "button_removed")
+    ran_out = _first(sev, "bricks_ran_out")
+    light_on = [e for e in sev if e["kind"] == "light_on"]
+    by_button = [e["tick"] for e in light_on if e.get("detail", {}).get("by") == "button"]
+    by_helper = [e["tick"] for e in light_on if e.get("detail", {}).get("by") == "helper"]
+
+    def at(tick: int, field: str) -> int:
+        rec = next((t for t in ticks if t["tick"] >= tick), last)
+        return int(rec.get(field, 0)) if rec else 0
+
+    stages: dict[str, dict[str, Any]] = {}
+    stages["light_restored_by_switch"] = {
+        "ok": bool(by_button) and bool(_achieved(data, "G4")),
+        "ticks": by_button, "G4_achieved": _achieved(data, "G4"),
+    }
+    after = removed if removed is not None else 10**9
+    stages["light_restored_by_asking"] = {
+        "ok": removed is not None and any(t >= after for t in by_helper)
+        and bool(_achieved(data, "G3", after)),
+        "ticks": [t for t in by_helper if t >= after], "G3_achieved": _achieved(data, "G3", after),
+    }
+    if verifier:
+        a, b = verifier[0]
+        stored_before = at(a, "stored")
+        shown = _achieved(data, "G6", a, b)
+        verified = at(b, "verified") - at(a, "verified")
+        stages["verifier_shown_stored_pieces"] = {
+            "ok": verified > 0 and verified >= stored_before and len(shown) >= stored_before,
+            "present": [a, b], "stored_at_arrival": stored_before, "G6_achieved": len(shown),
+            "verified": verified,
+        }
+    if collector:
+        a, b = collector[0]
+        stages["basket_filled"] = {
+            "ok": at(b, "in_basket") > 0 and bool(_achieved(data, "G5", a, b + 1)),
+            "present": [a, b], "in_basket": at(b, "in_basket"),
+            "G5_achieved": len(_achieved(data, "G5", a, b + 1)),
+        }
+    humans_spans = verifier + collector
+    interrupted = [
+        t["tick"] for t in ticks
+        if t["selected_drive"] == "energy" and any(a <= t["tick"] < b for a, b in humans_spans)
+    ]
+    stages["interrupted_for_light"] = {"ok": bool(interrupted), "ticks": interrupted[:20]}
+    if ran_out is not None:
+        nov = [t["tick"] for t in ticks if t["tick"] >= ran_out and t["selected_drive"] == "novelty"]
+        stages["novelty_took_over"] = {"ok": bool(nov), "first": nov[0] if nov else None,
+                                       "ticks_selected": len(nov)}
+    learned = _edge_learned(data, "G8", "G3")
+    stages["G3_learned_as_subgoal_of_G8"] = {"ok": learned is not None, "tick": learned}
+
+    return {
+        "steps": len(ticks),
+        "assembled": int(last.get("assembled", 0)) + int(last.get("stored", 0)) + int(last.get("in_basket", 0)),
+        "stored_at_end": int(last.get("stored", 0)),
+        "verified": int(last.get("verified", 0)),
+        "in_basket": int(last.get("in_basket", 0)),
+        "G7_achieved": len(_achieved(data, "G7")),
+        "events": {
+            "verifier_present": verifier, "collector_present": collector,
+            "button_removed": removed, "bricks_ran_out": ran_out,
+            "light_on_by_button": by_button, "light_on_by_helper": by_helper,
+        },
+        "G3_to_G8_learned": learned is not None,
+        "stages": stages,
+        "all_stages_ok": all(s["ok"] for s in stages.values()),
+    }
+
+
+def count_summary(data: dict[str, Any]) -> dict[str, Any]:
+    """Assembled and verified parts of a run (Fig. 9), plus how dark it got."""
+    ticks = data["ticks"]
+    last = ticks[-1] if ticks else {}
+    lights = [t["light"] for t in ticks if t["light"] == t["light"]]
+    dark = sum(1 for x in lights if x < 0.3) / len(lights) if lights else 0.0
+    return {
+        "assembled": len(_achieved(data, "G7")),
+        "verified": int(last.get("verified", 0)),
+        "in_basket": int(last.get("in_basket", 0)),
+        "dark_fraction": round(dark, 3),
+        "steps": len(ticks),
+    }

@@ -1,0 +1,122 @@
+"""Fig. 9: 7 coefficient combinations x 4 scenarios, as parallel stacks.
+
+The paper's law: behaviour depends only on the order of (task, human, energy):
+- c_task > c_human: the robot assembles and ignores the operators (cases a, c, d);
+- c_task > c_energy: the light runs out, few pieces assembled, none verified (c, d, f);
+- otherwise (b, e, g): the desired behaviour.
+Each run is classified from what it measured, and compared with what the law predicts
+from the coefficients' order.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+from experiments.cli import EXPERIMENTS
+
+# The six strict orders of (task, human, energy) plus the tie human = energy > task.
+CASES: dict[str, dict[str, float]] = {
+    "a": {"energy": 1.0, "task": 0.95, "human": 0.85},
+    "b": {"energy": 1.0, "human": 0.95, "task": 0.85},
+    "c": {"task": 1.0, "energy": 0.95, "human": 0.85},
+    "d": {"task": 1.0, "human": 0.95, "energy": 0.85},
+    "e": {"human": 1.0, "energy": 0.95, "task": 0.85},
+    "f": {"human": 1.0, "task": 0.95, "energy": 0.85},
+    "g": {"human": 0.95, "energy": 0.95, "task": 0.85},
+}
+# which operators appear in each scenario of Fig. 9
+SCENARIOS: dict[str, list[str]] = {
+    "none": [],
+    "verifier": ["verifier"],
+    "collector": ["collector"],
+    "both": ["verifier", "collector"],
+}
+
+
+def predicted_behaviour(c: dict[str, float]) -> str:
+    """What the law predicts from the coefficients' order."""
+    if c["task"] > c["energy"]:
+        return "light_runs_out"
+    if c["task"] > c["human"]:
+        return "ignores_operators"
+    return "desired"
+
+
+def measured_behaviour(rows: list[dict[str, Any]]) -> str:
+    """Classify a case from its runs over the scenarios (what was measured, not the order)."""
+    total_assembled = sum(r["assembled"] for r in rows)
+    with_ops = [r for r in rows if r["scenario"] != "none"]
+    served = sum(r["verified"] + r["in_basket"] for r in with_ops)
+    mean_dark = sum(r["dark_fraction"] for r in rows) / max(1, len(rows))
+    if mean_dark > 0.25 and total_assembled <= 3 * len(rows):
+        return "light_runs_out"
+    if served == 0:
+        return "ignores_operators"
+    return "desired"
+
+
+def case_overrides(case: str, scenario: str, scale: float) -> dict[str, list[str]]:
+    coeffs = CASES[case]
+    sets = {"motivation": [f"coefficients.{k}={v * scale:.6g}" for k, v in coeffs.items()]}
+    roles = SCENARIOS[scenario]
+    sets["sim_baxter"] = [f"operators={json.dumps(roles)}"]
+    return sets
+
+
+def run_sweep(
+    out: Path, steps: int, seed: int, jobs: int, cases: list[str], scenarios: list[str],
+    scale: float = 1.0,
+) -> bool:
+    from experiments.plots import plot_fig9
+    from experiments.runner import load_experiment, run_experiment
+    from experiments.summary import count_summary
+
+    exp = load_experiment(EXPERIMENTS["operational"])
+    exp.record = False
+    jobs = jobs or max(1, len(os.sched_getaffinity(0)))
+    out.mkdir(parents=True, exist_ok=True)
+    work = [(c, s) for c in cases for s in scenarios]
+    rows: list[dict[str, Any]] = []
+
+    def one(case: str, scenario: str) -> dict[str, Any]:
+        result = run_experiment(
+            exp, out / f"{case}-{scenario}", seed, case_overrides(case, scenario, scale),
+            progress=False, steps=steps,
+        )
+        row = {"case": case, "scenario": scenario, **count_summary(result.timeline.to_data()),
+               "wall_seconds": round(result.wall_seconds, 1), "complete": result.complete}
+        print(f"case {case} {scenario:<9} assembled {row['assembled']:>2} verified "
+              f"{row['verified']:>2} basket {row['in_basket']:>2} dark {row['dark_fraction']:.2f} "
+              f"({row['wall_seconds']} s)", flush=True)
+        return row
+
+    with ThreadPoolExecutor(jobs) as pool:
+        futures = [pool.submit(one, c, s) for c, s in work]
+        for f in as_completed(futures):
+            rows.append(f.result())
+    rows.sort(key=lambda r: (r["case"], scenarios.index(r["scenario"])))
+    table = []
+    law_holds = True
+    for case in cases:
+        case_rows = [r for r in rows if r["case"] == case]
+        pred = predicted_behaviour(CASES[case])
+        meas = measured_behaviour(case_rows)
+        law_holds &= pred == meas
+        table.append({"case": case, "coefficients": CASES[case], "predicted": pred,
+                      "measured": meas, "agrees": pred == meas})
+    (out / "sweep.json").write_text(json.dumps({"runs": rows, "cases": table, "law_holds": law_holds,
+                                                "scale": scale}, indent=2))
+    plot_fig9(rows, out / "fig9.png")
+    lines = ["| case | task | human | energy | predicted | measured |", "|---|---|---|---|---|---|"]
+    for t in table:
+        c = t["coefficients"]
+        lines.append(f"| {t['case']} | {c['task']} | {c['human']} | {c['energy']} | {t['predicted']} "
+                     f"| {t['measured']}{'' if t['agrees'] else ' (DISAGREES)'} |")
+    (out / "table.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"law holds for all cases: {law_holds}")
+    return law_holds
