@@ -1,0 +1,112 @@
+"""Perception configuration. Every default here is the embedded default of the service."""
+
+from __future__ import annotations
+
+import msgspec
+
+
+class ColourClass(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    """One palette class: its nominal colour and the HSV window a pixel must fall in.
+
+    Hue and saturation do not change when the light dims (brightness scales), so the
+    windows are on hue and saturation; ``v_min`` only rejects pixels too dark to carry hue.
+    OpenCV units: hue 0..179 (degrees / 2), saturation and value 0..255.
+    """
+
+    rgb: list[int]  # nominal colour, 0..255 (documentation and the hue centre)
+    hue_tol: int = 7  # +- OpenCV hue units around the hue of ``rgb``
+    s_min: int = 120  # minimum saturation
+    s_max: int = 255  # maximum saturation
+    v_min: int = 12  # minimum value (darker pixels carry no reliable hue)
+    min_pixels: int = 12  # smaller blobs are noise
+    min_area: float = 0.0002  # m^2, smallest footprint of this class (size test)
+    max_area: float = 1.0  # m^2, largest footprint of this class (size test)
+    flat: bool = False  # a flat area on the table (height above the table must be small)
+    max_height: float = 1.0  # m above the support: higher blobs are not this class (robot parts)
+    graspable: bool = False  # a candidate for attention and for grasping
+
+
+def _palette() -> dict[str, ColourClass]:
+    return {
+        "green_brick": ColourClass(
+            rgb=[30, 160, 60], s_min=150, graspable=True, max_height=0.5, max_area=0.012
+        ),
+        "orange_brick": ColourClass(
+            rgb=[240, 130, 20], s_min=200, graspable=True, max_height=0.5, max_area=0.012
+        ),
+        "button": ColourClass(rgb=[230, 220, 40], s_min=150, max_height=0.15, max_area=0.02),
+        "box": ColourClass(rgb=[120, 60, 160], s_min=110, s_max=200, max_height=0.5, max_area=0.05),
+        "storage_area": ColourClass(
+            rgb=[200, 30, 30], s_min=160, flat=True, max_height=0.012, min_pixels=40, min_area=0.004
+        ),
+        "assembly_area": ColourClass(
+            rgb=[40, 80, 200], s_min=150, flat=True, max_height=0.012, min_pixels=40, min_area=0.004
+        ),
+        "basket": ColourClass(
+            rgb=[130, 90, 50], s_min=110, s_max=195, max_height=0.3, min_pixels=40, min_area=0.004
+        ),
+    }
+
+
+class ObjectsConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    classes: dict[str, ColourClass] = msgspec.field(default_factory=_palette)
+    table_rgb: list[int] = msgspec.field(default_factory=lambda: [190, 190, 185])
+    table_s_max: int = 40  # pixels below this saturation (and bright enough) are table/background
+    table_z: float = -0.18  # m, fallback table height in base frame when depth gives none
+    brick_height: float = 0.04  # m, height of one brick (assembled piece: two)
+    height_tol: float = 0.015  # m, tolerance on heights (assembled piece, flat areas)
+    assembled_xy_tol: float = 0.025  # m, orange over green: centres closer than this
+    open_kernel: int = 0  # morphological opening kernel (px, 0: none) before components
+    top_band: float = 0.01  # m, pixels within this of the blob's top give its position
+    ground_margin: int = 6  # px around a blob where the support height is measured
+
+
+class TrackingConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    gate: float = 0.08  # m, max distance between a track and a detection of the same class
+    max_missed: int = 3  # frames a track survives without a detection
+
+
+class AttentionConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    # nearest_graspable: the graspable object nearest to the primary gripper tip;
+    # nearest: any non-area object nearest to the tip; salient: the most novel track
+    # (youngest, then moved most), ties broken by distance.
+    rule: str = "nearest_graspable"
+    hysteresis: float = 0.02  # m, a new focus must be this much nearer than the current one
+    exclude_held: bool = True  # the object in the gripper is not the focus
+
+
+class HumansConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    dictionary: str = "DICT_4X4_50"
+    roles: dict[str, str] = msgspec.field(
+        default_factory=lambda: {"1": "verifier", "2": "collector", "3": "helper"}
+    )  # badge id -> operator role
+    thumbs_up_id: int = 10  # marker shown next to the badge while satisfied
+    thumbs_max_dx: float = 3.0  # thumbs-up marker belongs to a badge within this many badge widths
+
+
+class LightConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    # Piecewise-linear map from measured brightness (median V of background pixels, 0..255)
+    # to the light level [0, 1]; fitted by `python bench/calibrate_light.py`.
+    brightness: list[float] = msgspec.field(default_factory=lambda: [0.0, 255.0])
+    level: list[float] = msgspec.field(default_factory=lambda: [0.0, 1.0])
+    source: str = "background"  # background: low-saturation pixels; image: whole-image mean
+
+
+class Config(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    """Perception service config."""
+
+    primary: str = "right"  # primary arm / gripper
+    urdf_path: str = ""  # Baxter URDF; "" = the example-robot-data copy in this environment
+    ceiling: str = "ceiling"  # camera name of the table camera (RGB-D)
+    head: str = "head"  # camera name of the human-facing camera
+    width: int = 320  # expected image width (0: any)
+    height: int = 240  # expected image height (0: any)
+    wait_timeout: float = 0.5  # s wall, how long a tick waits for sensors stamped with it
+    stale_ticks: int = 2  # a source older than this many ticks is stale
+    far: float = 10.0  # m, focus_distance when nothing is in focus
+    held_radius: float = 0.08  # m, an object this close to a closed, holding tip is in the gripper
+    objects: ObjectsConfig = msgspec.field(default_factory=ObjectsConfig)
+    tracking: TrackingConfig = msgspec.field(default_factory=TrackingConfig)
+    attention: AttentionConfig = msgspec.field(default_factory=AttentionConfig)
+    humans: HumansConfig = msgspec.field(default_factory=HumansConfig)
+    light: LightConfig = msgspec.field(default_factory=LightConfig)

@@ -1,0 +1,167 @@
+"""Scene detectors over the blobs of one frame.
+
+- ``compose``: an orange blob whose top is about two brick heights above its support
+  (``2 * brick_height`` +- ``height_tol``), or about one brick height above a green blob
+  at the same xy (within ``assembled_xy_tol``), is an **assembled piece**; the green blob
+  under it (if visible) is absorbed into it.
+- ``membership``: an object is *in* a region (storage area, assembly area, basket) when the
+  image projection of its footprint point (its xy at its support height) lies inside the
+  region blob's convex hull, so pieces occluding the region do not cut it apart.
+- ``GraspMemory``: what the primary gripper holds. While the gripper holds, the held object
+  is the one the gripper closed on: the track (visible or recently seen, because the arm
+  occludes it from the ceiling) nearest the tip within ``held_radius`` when holding began;
+  its class is kept while holding lasts. A visible object at the tip confirms it.
+- ``counts``: the scene scalars of docs/contract.md section 4.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from services.perception.config import ObjectsConfig
+from services.perception.objects import Blob, CameraModel
+
+BRICKS = ("green_brick", "orange_brick")
+PIECES = (*BRICKS, "assembled_piece")
+REGIONS = ("storage_area", "assembly_area", "basket")
+
+
+@dataclass
+class SceneObject:
+    cls: str
+    position: np.ndarray
+    size: np.ndarray
+    pixels: int
+    support: float
+    blob: Blob
+    parts: list[Blob] = field(default_factory=list)
+    track_id: int = -1
+    inside: str = ""  # region the object lies in ("" none)
+    held: bool = False
+
+
+def compose(blobs: list[Blob], cfg: ObjectsConfig) -> list[SceneObject]:
+    """Scene objects: blobs, with orange-on-green pairs merged into assembled pieces."""
+    greens = [b for b in blobs if b.cls == "green_brick"]
+    absorbed: set[int] = set()
+    out: list[SceneObject] = []
+    bh, tol = cfg.brick_height, cfg.height_tol
+    for b in blobs:
+        if b.cls != "orange_brick":
+            continue
+        under = None
+        for g in greens:
+            if id(g) in absorbed:
+                continue
+            if np.linalg.norm(g.position[:2] - b.position[:2]) <= cfg.assembled_xy_tol and (
+                abs((b.top - g.top) - bh) <= tol or g.top < b.top
+            ):
+                under = g
+                break
+        stacked = abs(b.height - 2 * bh) <= tol
+        on_green = under is not None and abs((b.top - under.top) - bh) <= tol
+        if stacked or on_green:
+            parts = [b]
+            if under is not None:
+                absorbed.add(id(under))
+                parts.append(under)
+            size = b.size.copy()
+            size[2] = b.height if stacked else b.top - under.support
+            support = b.support if stacked else under.support
+            out.append(SceneObject("assembled_piece", b.position, size, b.pixels, support, b, parts))
+        else:
+            out.append(SceneObject("orange_brick", b.position, b.size, b.pixels, b.support, b, [b]))
+    for b in blobs:
+        if b.cls == "orange_brick" or id(b) in absorbed:
+            continue
+        out.append(SceneObject(b.cls, b.position, b.size, b.pixels, b.support, b, [b]))
+    return out
+
+
+def membership(objs: list[SceneObject], cam: CameraModel) -> None:
+    """Set ``inside`` of every piece to the region whose hull contains its footprint."""
+    regions = [o for o in objs if o.cls in REGIONS and o.blob.hull is not None]
+    for o in objs:
+        if o.cls in REGIONS or o.held:
+            continue
+        u, v, d = cam.project(np.array([o.position[0], o.position[1], o.support]))
+        if d <= 0:
+            continue
+        best = ""
+        for r in regions:
+            inside = cv2.pointPolygonTest(r.blob.hull, (float(u), float(v)), False) >= 0
+            # prefer the basket over a flat area under it (the basket may stand on one)
+            if inside and (not best or r.cls == "basket"):
+                best = r.cls
+        o.inside = best
+
+
+class GraspMemory:
+    """Which object the primary gripper holds (see module doc)."""
+
+    def __init__(self, radius: float) -> None:
+        self.radius = radius
+        self.held_cls = ""
+        self.held_id = -1
+        self._holding = False
+
+    def update(
+        self, holding: bool, tip: np.ndarray | None, objs: list[SceneObject],
+        tracks: list[tuple[int, str, np.ndarray]],
+    ) -> None:
+        """``tracks``: (id, class, last position) of live tracks, including recently missed."""
+        if not holding or tip is None:
+            self._holding = False
+            self.held_cls, self.held_id = "", -1
+            return
+        visible = [o for o in objs if o.cls in PIECES]
+        near = [
+            (float(np.linalg.norm(o.position - tip)), o) for o in visible
+            if np.linalg.norm(o.position - tip) <= self.radius
+        ]
+        if near:
+            o = min(near, key=lambda x: x[0])[1]
+            if not self._holding or self.held_cls != "assembled_piece":
+                # keep "assembled" once known: from above, a lifted assembled piece shows its top only
+                self.held_cls = o.cls
+            self.held_id = o.track_id
+            o.held = True
+        elif not self._holding:
+            cand = [
+                (float(np.linalg.norm((p - tip)[:2])), tid, c) for tid, c, p in tracks if c in PIECES
+            ]
+            cand = [x for x in cand if x[0] <= self.radius]
+            if cand:
+                _, self.held_id, self.held_cls = min(cand)
+        if self.held_id != -1:
+            for o in objs:
+                if o.track_id == self.held_id:
+                    o.held = True
+        self._holding = True
+
+
+def counts(objs: list[SceneObject], holding: bool, held_cls: str) -> dict[str, float]:
+    """Scene scalars of the contract from the composed, tracked objects."""
+    loose = [o for o in objs if not o.held]
+    asm = [o for o in loose if o.cls == "assembled_piece"]
+    bricks = [o for o in loose if o.cls in BRICKS]
+    s = {
+        "holding": float(holding),
+        "gripper_free": float(not holding),
+        "piece_in_gripper": float(holding and held_cls in BRICKS),
+        "assembled_in_gripper": float(holding and held_cls == "assembled_piece"),
+        "assembled": float(any(o.inside not in ("storage_area", "basket") for o in asm)),
+        "pieces_in_storage": float(sum(o.inside == "storage_area" for o in asm)),
+        "pieces_in_basket": float(sum(o.inside == "basket" for o in asm)),
+        "piece_in_assembly_area": float(
+            any(o.cls == "green_brick" and o.inside == "assembly_area" for o in bricks)
+        ),
+        "basket_present": float(any(o.cls == "basket" for o in objs)),
+        "bricks_on_table": float(sum(o.inside not in ("storage_area", "basket") for o in bricks)),
+        "button_present": float(any(o.cls == "button" for o in objs)),
+    }
+    s["in_storage"] = float(s["pieces_in_storage"] > 0)
+    return s
