@@ -171,6 +171,10 @@ class TypedPublisher(Generic[M]):
         self._pub.put(encode(msg))
         self._bus._count(self.key).published += 1
 
+    def matching(self) -> bool:
+        """Whether a subscriber matching this key is known (Zenoh matching status)."""
+        return bool(self._pub.matching_status.matching)
+
 
 @dataclass
 class _Handles:

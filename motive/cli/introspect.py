@@ -275,7 +275,7 @@ def pub(argv: list[str]) -> int:
             print(f"motive pub: {exc}", file=sys.stderr)
             return 2
         deadline = time.monotonic() + args.wait_matching
-        while time.monotonic() < deadline and not publisher._pub.matching_status.matching:
+        while time.monotonic() < deadline and not publisher.matching():
             stop.wait(0.02)
         n = 0
         period = 1.0 / args.rate if args.rate > 0 else 0.0
