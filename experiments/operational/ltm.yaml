@@ -1,0 +1,130 @@
+# Initial long-term memory of the operational experiment (paper section 4.3, Fig. 8,
+# Tables 2 and 3). Loaded by the LTM into an empty memory with `seed:` in its config
+# (services/ltm/config.py) or `python -m services.ltm.tool seed --db DB this-file`.
+# Format: docs/contract.md section 7 ("memory files"). Expressions: motive/expr.py, over the
+# percept scalars of docs/contract.md section 4 plus the motivation's internal scalars
+# (services/motivation/spec.py INTERNAL_SCALARS: novelty, prediction_error, ...).
+#
+# Edges go from the parent (drive or goal) to the sub-goal: the direction in which
+# activation propagates (Fig. 8). Choices where the paper is silent are commented.
+format: motive-ltm
+version: 1
+doc: Fig. 8 drive-goal graph, Table 2 policies, Table 3 goals
+
+drives:  # by reference; the specs (functions, coefficients) live in the motivation's drive config
+  - {name: task, kind: operational, doc: "1 - assembled * in_storage, reset when satisfied"}
+  - {name: human, kind: operational, doc: "thumbs-up gesture sensor, only while a human is present"}
+  - {name: energy, kind: operational, doc: "ambient light"}
+  - {name: novelty, kind: cognitive, doc: "once-interesting: trajectory-buffer novelty"}
+  - {name: effectance, kind: cognitive, doc: "temporarily-interesting: world-model prediction error"}
+
+goals:
+  - id: G1
+    name: novel_state_achieved
+    # choice: a state whose novelty against the trajectory buffer exceeds 0.5 (internal scalar)
+    predicate: "novelty > 0.5"
+  - id: G2
+    name: unmodelled_state_achieved
+    # choice: an effect the world model did not predict (internal scalar prediction_error)
+    predicate: "prediction_error > 0.3"
+  - id: G3
+    name: human_present
+    predicate: "human_present > 0.5"
+  - id: G4
+    name: light_switch_pushed
+    # the switch turns the lamp on: the ambient light jumps up
+    predicate: "delta(light) > 0.1"
+    target: {object: button}
+    contexts:
+      - {expr: "button_present > 0.5", reason: "the button has been removed"}
+  - id: G5
+    name: assembled_piece_in_basket
+    predicate: "delta(pieces_in_basket) > 0.5"
+    target: {object: assembled_piece, place: basket}
+    contexts:
+      - {expr: "human_present > 0.5", reason: "no human is present"}
+      - expr: "collector_present > 0.5 or verifier_present < 0.5"
+        reason: "the verification operator, not the collector, is the one present"
+  - id: G6
+    name: gripper_holding_piece_towards
+    # choice: needs a perception scalar that does not exist yet (docs/contract.md section 4):
+    # piece_shown_to_human = the head camera sees an assembled piece held up in front of it.
+    predicate: "assembled_in_gripper > 0.5 and verifier_present > 0.5 and piece_shown_to_human > 0.5"
+    target: {object: assembled_piece, human: verifier}
+    contexts:
+      - {expr: "human_present > 0.5", reason: "no human is present"}
+      - expr: "verifier_present > 0.5 or collector_present < 0.5"
+        reason: "the collection operator, not the verifier, is the one present"
+  - id: G7
+    name: assembled_piece_in_storage
+    predicate: "delta(pieces_in_storage) > 0.5"
+    target: {object: assembled_piece, place: storage_area}
+    contexts:
+      - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+  - id: G8
+    name: piece_in_gripper
+    predicate: "piece_in_gripper > 0.5"
+    target: {object: brick}
+    contexts:
+      - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+  - id: G9
+    name: piece_in_assembly_area
+    predicate: "piece_in_assembly_area > 0.5"
+    target: {object: brick, place: assembly_area}
+    contexts:
+      - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+  - id: G10
+    name: gripper_is_free
+    predicate: "gripper_free > 0.5"
+    contexts:
+      - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+  - id: G11
+    name: assembled_piece_in_gripper
+    predicate: "assembled_in_gripper > 0.5"
+    target: {object: assembled_piece}
+    contexts:
+      - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+
+policies:  # Table 2, plus the cognitive side's exploration and utility-model following
+  - {id: grasp_object, name: grasp_object, skill: grasp_object}
+  - {id: ask_nicely, name: ask_nicely, skill: ask_nicely, params: {text: "Could somebody help me, please?"}}
+  - {id: put_object_in, name: put_object_in, skill: put_object_in}
+  - {id: push_object, name: push_object, skill: push_object}
+  - {id: show_object, name: show_object, skill: show_object}
+  - {id: press_object, name: press_object, skill: press_object}
+  - {id: explore, name: explore, skill: explore, doc: "random / novelty-driven exploration"}
+  # model_id "": the executive follows the utility model of the selected goal, if it has one
+  - {id: follow_utility_model, name: follow_utility_model, skill: utility_model}
+
+edges:  # Fig. 8 (solid arrows); the dashed G8 -> G3 is learned during the run, not seeded
+  - {src: novelty, dst: G1}
+  - {src: effectance, dst: G2}
+  - {src: energy, dst: G4}
+  - {src: energy, dst: G3}
+  - {src: human, dst: G5}
+  - {src: human, dst: G6}
+  - {src: task, dst: G7}
+  - {src: G5, dst: G11}
+  - {src: G6, dst: G11}
+  - {src: G7, dst: G11}
+  # the assembly chain: an assembled piece (G11) needs the bricks assembled in the assembly
+  # area (G9), which needs a brick in the gripper (G8), which needs a free gripper (G10)
+  - {src: G11, dst: G9}
+  - {src: G9, dst: G8}
+  - {src: G8, dst: G10}
+
+contexts:  # which policy reached which goal (designer priors: one success each, any context)
+  - {goal: G1, policy: explore, successes: 1}
+  - {goal: G2, policy: follow_utility_model, successes: 1}
+  - {goal: G2, policy: explore, successes: 1}
+  - {goal: G3, policy: ask_nicely, successes: 1}
+  - {goal: G4, policy: push_object, successes: 1}
+  - {goal: G4, policy: press_object, successes: 1}
+  - {goal: G5, policy: put_object_in, successes: 1}
+  - {goal: G6, policy: show_object, successes: 1}
+  - {goal: G7, policy: put_object_in, successes: 1}
+  - {goal: G7, policy: push_object, successes: 1}
+  - {goal: G8, policy: grasp_object, successes: 1}
+  - {goal: G9, policy: put_object_in, successes: 1}
+  - {goal: G10, policy: put_object_in, successes: 1}
+  - {goal: G11, policy: grasp_object, successes: 1}

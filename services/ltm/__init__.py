@@ -1,0 +1,1 @@
+"""The long-term memory service: durable knowledge in SQLite, served over ``ltm/**``."""
