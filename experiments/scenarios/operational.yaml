@@ -1,0 +1,44 @@
+# Section 4.3 of the paper (operational drives), the Fig. 10 timeline (400 steps):
+# light starts high and decays; the robot restores it with the button (lamp switch);
+# verification operator ~85-150 (wants to see each stored piece), collection operator
+# ~200-225 (brings the basket, waits for basket_target pieces); the button is removed at
+# 250; the bricks run out at ~370 (afterwards only a help request brings more).
+# Positions: m in the robot base frame; bricks 0.04 m cubes (graspable), assembled =
+# orange on green. Choices not fixed by the paper are commented.
+name: operational
+description: "Section 4.3: assemble orange on green, store (red), verification and collection operators, lamp"
+objects:
+  - {name: storage, cls: storage_area, xy: [0.62, -0.40]}
+  - {name: assembly, cls: assembly_area, xy: [0.86, -0.38]}
+  - {name: button, cls: button, xy: [0.60, 0.00], jitter: 0.01, graspable: false}  # 0.05 m: press it from above
+  - {name: green_brick_1, cls: green_brick, xy: [0.74, -0.14], jitter: 0.02, yaw_jitter: 0.2}
+  - {name: orange_brick_1, cls: orange_brick, xy: [0.82, -0.12], jitter: 0.02, yaw_jitter: 0.2}
+  - {name: basket, cls: basket, xy: [0.82, 0.10]}  # not on the table until the collector brings it
+basket_xy: [0.82, 0.10]
+light:
+  initial: 1.0
+  decay_per_tick: 0.015   # 1.0 -> 0.25 at tick 50 (mdb_motiven: -2 % of full per step)
+  dark_threshold: 0.3
+  press_force: 3.0
+supply:
+  enabled: true           # one loose brick of each colour is kept on the table...
+  region_center: [0.78, -0.14]
+  region_size: [0.16, 0.12]
+  keep: {green_brick: 1, orange_brick: 1}
+  refill_delay_ticks: 3   # ...replaced 3 ticks after it was taken
+  helper_refill: 2        # pairs the helper brings when asked and no brick is left
+operators:
+  - role: verifier
+    arrive: {min: 82, max: 88}
+    max_stay: 70
+    min_shown: 1
+  - role: collector
+    arrive: {min: 198, max: 202}
+    max_stay: 40
+    basket_target: 5
+helper:
+  delay_ticks: 3
+  stay_ticks: 4
+events:
+  - {at: {min: 250, max: 250}, kind: remove_button}
+  - {at: {min: 365, max: 375}, kind: bricks_run_out}

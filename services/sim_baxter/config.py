@@ -1,0 +1,38 @@
+"""The sim_baxter service config (defaults = the embedded default; override with --set)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import msgspec
+
+
+class CameraConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    width: int = 320
+    height: int = 240
+    fov_deg: float = 45.0  # vertical field of view
+    near: float = 0.05  # m
+    far: float = 4.0  # m
+
+
+class SimConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    """sim_baxter: the pybullet Baxter, its world, humans and scenario; the clock master."""
+
+    scenario: str = "bootstrap"  # name under experiments/scenarios/ or a path to a YAML file
+    seed: int = 0  # seeds object jitter and random arrival times; sim/reset may change it
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    tick_period: float = 1.0  # s of robot time per tick (one cognitive step)
+    physics_hz: int = 240  # physics steps per robot second
+    sensor_hz: int = 10  # joints, grippers, range: samples per robot second
+    ack_from: list[str] = msgspec.field(default_factory=lambda: ["policies"])  # lockstep acknowledgers
+    ack_timeout: float = 30.0  # s wall: a missing ack becomes a logged stall, then the tick advances
+    watchdog_timeout: float = 5.0  # s robot time without a joint command -> arms hold position
+    render: Literal["fast", "full"] = "fast"  # fast: collision shapes as visuals (~25 ms/frame)
+    cameras: bool = True  # render and publish camera images
+    ceiling: CameraConfig = msgspec.field(default_factory=lambda: CameraConfig(fov_deg=45.0))
+    ceiling_height: float = 1.0  # m above the table top
+    head: CameraConfig = msgspec.field(default_factory=lambda: CameraConfig(fov_deg=50.0))
+    range_max: float = 0.4  # m, hand range sensor
+    show_min_x: float = 0.55  # m: a held piece counts as shown to the verifier ahead of this...
+    show_min_height: float = 0.25  # m: ...and this high above the table top
+    max_ticks: int = 0  # stop after this many ticks (0: run until stopped)

@@ -1,0 +1,414 @@
+"""The simulation without the bus: build and reset the world from a scenario, integrate
+ticks, apply commands, produce sensor messages and ground truth.
+
+service.py drives it (clock, bus); bench/bench_sim.py uses it directly.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+import pybullet as p
+
+from motive.messages import (
+    CameraInfo,
+    GripperCommand,
+    GripperState,
+    Image,
+    JointCommand,
+    JointState,
+    Pose,
+    RangeState,
+    SimEvent,
+    SimTruth,
+    TruthObject,
+)
+from services.sim_baxter import humans, operators
+from services.sim_baxter.cameras import Camera
+from services.sim_baxter.config import SimConfig
+from services.sim_baxter.grasp import Grasper
+from services.sim_baxter.light import Light
+from services.sim_baxter.pieces import Pieces
+from services.sim_baxter.robot import Robot
+from services.sim_baxter.scenario import ObjectSpec, Scenario
+from services.sim_baxter.timeline import Timeline, draw
+from services.sim_baxter.world import TABLE_CENTER, TABLE_TOP, World
+
+SIDES = ("right", "left")
+log = logging.getLogger("sim_baxter.sim")
+
+
+class Sim:
+    def __init__(self, cfg: SimConfig, scenario: Scenario) -> None:
+        self.cfg, self.sc = cfg, scenario
+        self.cid = p.connect(p.DIRECT)
+        self.dt = 1.0 / cfg.physics_hz
+        self.steps_per_sample = cfg.physics_hz // cfg.sensor_hz
+        self.samples_per_tick = int(round(cfg.tick_period * cfg.sensor_hz))
+        self.cams = {
+            "ceiling": Camera("ceiling", cfg.ceiling.width, cfg.ceiling.height, cfg.ceiling.fov_deg,
+                              cfg.ceiling.near, cfg.ceiling.far, depth=True),
+            "head": Camera("head", cfg.head.width, cfg.head.height, cfg.head.fov_deg,
+                           cfg.head.near, cfg.head.far, depth=False),
+        }
+        self.timing = {"physics": 0.0, "render": 0.0, "steps": 0, "frames": 0}
+        self.seed = cfg.seed
+        self.reset(cfg.seed)
+
+    # --- build / reset ----------------------------------------------------------
+    def reset(self, seed: int) -> None:
+        c = self.cid
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        p.resetSimulation(physicsClientId=c)
+        p.setGravity(0, 0, -9.81, physicsClientId=c)
+        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=50, deterministicOverlappingPairs=1,
+                                    physicsClientId=c)
+        self.world = World(c)
+        self.world.build_static()
+        self.robot = Robot(c, self.cfg.render)
+        self.grasper = Grasper(self.world, self.robot)
+        self.pieces = Pieces(self.world)
+        self.light = Light(self.sc.light)
+        self.light.reset()
+        self.sim_time = 0.0
+        self.events: list[SimEvent] = []
+        self.tick = 0
+        self._serial = {"green_brick": 0, "orange_brick": 0}
+        for spec in self.sc.objects:
+            if spec.cls == "basket":
+                continue
+            x = spec.xy[0] + self.rng.uniform(-spec.jitter, spec.jitter)
+            y = spec.xy[1] + self.rng.uniform(-spec.jitter, spec.jitter)
+            self.world.add(spec, x, y, self.rng.uniform(-spec.yaw_jitter, spec.yaw_jitter))
+        self.bodies = {role: humans.build(c, role) for role in humans.BADGE_ID}
+        self.ops = [operators.Operator(s, draw(self.rng, s.arrive)) for s in self.sc.operators]
+        self.helper = operators.Helper(self.sc.helper)
+        self.timeline = Timeline.from_scenario(self.sc, self.rng)
+        self.bricks_exhausted = False
+        self.verified: set[str] = set()
+        self.collected = 0
+        self._missing_since: dict[str, int] = {}
+        self.last_joint_cmd = 0.0
+        self.watchdog_tripped = True  # nothing to hold before the first command
+        self._button_pressed_at = -1e9
+        self.world.set_lamp(self.light.level)
+        for _ in range(int(0.2 * self.cfg.physics_hz)):  # let objects settle
+            self._physics_step()
+        self.sim_time = 0.0
+        self._update_humans()
+
+    def close(self) -> None:
+        try:
+            p.disconnect(self.cid)
+        except p.error:
+            pass
+
+    def event(self, kind: str, **detail: str | float) -> None:
+        self.events.append(SimEvent(tick=self.tick, kind=kind, detail=detail))
+        log.info("event %s %s", kind, detail or "")
+
+    def take_events(self) -> list[SimEvent]:
+        ev, self.events = self.events, []
+        return ev
+
+    # --- commands -------------------------------------------------------------
+    def joint_command(self, msg: JointCommand, limb: str) -> None:
+        """Apply a joint command (raises robot.CommandRejected with the reason)."""
+        from services.sim_baxter.robot import CommandRejected
+
+        if msg.limb != limb:
+            raise CommandRejected(f"message limb {msg.limb!r} on the key of limb {limb!r}")
+        self.robot.command(limb, msg.mode, msg.names, msg.values, msg.speed)
+        self.last_joint_cmd = self.sim_time
+        self.watchdog_tripped = False
+
+    def gripper_command(self, msg: GripperCommand, side: str) -> None:
+        from services.sim_baxter.robot import CommandRejected
+
+        if msg.side != side:
+            raise CommandRejected(f"message side {msg.side!r} on the key of side {side!r}")
+        if msg.action == "open":
+            self.robot.gripper(side, 1.0)
+        elif msg.action == "close":
+            self.robot.gripper(side, 0.0)
+        else:
+            if not (np.isfinite(msg.position) and 0.0 <= msg.position <= 1.0):
+                raise CommandRejected(f"gripper position {msg.position} not in [0, 1]")
+            self.robot.gripper(side, msg.position)
+
+    def say(self, text: str, kind: str) -> None:
+        self.event("said", text=text, kind=kind)
+        if kind == "help" and operators.request_help(self.helper, self.tick):
+            self.event("help_requested", arrive_tick=float(self.helper.arrive_tick))
+
+    # --- integration ----------------------------------------------------------
+    def _physics_step(self) -> None:
+        self.robot.control(self.dt)
+        p.stepSimulation(physicsClientId=self.cid)
+        self.sim_time += self.dt
+        self._check_button()
+
+    def _check_button(self) -> None:
+        buttons = self.world.by_class("button")
+        if not buttons:
+            return
+        force = 0.0
+        for cp in p.getContactPoints(bodyA=self.robot.body, bodyB=buttons[0].body, physicsClientId=self.cid):
+            # normal points from B (button) to A (robot): pressing down means it points up
+            if cp[7][2] > 0.7:
+                force += cp[9]
+        if force >= self.sc.light.press_force and self.light.restore(self.sim_time):
+            self.world.set_lamp(self.light.level)
+            self.event("light_on", by="button", force=round(force, 2))
+
+    def sample(self) -> None:
+        """Integrate one sensor period (1/sensor_hz s): physics, grasps, assembly, showing."""
+        t0 = time.perf_counter()
+        for _ in range(self.steps_per_sample):
+            self._physics_step()
+        self._watchdog()
+        groups = self.pieces.group_of()
+        for side in SIDES:
+            closing = self.robot.gripper_target[side] < self.robot.opening(side) + 0.02 and \
+                self.robot.gripper_target[side] < 0.999
+            name = self.grasper.update(side, closing, groups)
+            if name:
+                self.event("grasped", side=side, object=name)
+        for piece in self.pieces.snap(self.held_names()):
+            self.event("assembled", piece=piece, orange=self.pieces.orange_of(piece) or "")
+        self._check_show()
+        self.timing["physics"] += time.perf_counter() - t0
+        self.timing["steps"] += self.steps_per_sample
+
+    def _watchdog(self) -> None:
+        if not self.watchdog_tripped and self.sim_time - self.last_joint_cmd >= self.cfg.watchdog_timeout:
+            self.robot.hold(("right", "left", "head"))
+            self.watchdog_tripped = True
+            log.warning("watchdog: no joint command for %.1f s of robot time, arms hold position",
+                        self.cfg.watchdog_timeout)
+            self.event("watchdog", timeout=self.cfg.watchdog_timeout)
+
+    def held_names(self) -> set[str]:
+        out = set()
+        for side in SIDES:
+            n = self.grasper.holding(side)
+            if n:
+                out.add(n)
+                if n in self.pieces.welds:
+                    out.add(self.pieces.welds[n][0])
+        return out
+
+    def held_piece(self, side: str) -> str | None:
+        """The piece id held by ``side`` (a grasped orange maps to its green)."""
+        n = self.grasper.holding(side)
+        if n is None:
+            return None
+        return self.pieces.group_of().get(self.world.objects[n].body, n) if n in self.world.objects else None
+
+    def _check_show(self) -> None:
+        verifiers = [o for o in self.ops if o.role == "verifier" and o.state == "present"]
+        if not verifiers:
+            return
+        pieces = set(self.pieces.pieces())
+        for side in SIDES:
+            piece = self.held_piece(side)
+            if piece not in pieces:
+                continue
+            pos = p.getBasePositionAndOrientation(self.world.objects[piece].body, physicsClientId=self.cid)[0]
+            if pos[0] >= self.cfg.show_min_x and pos[2] >= TABLE_TOP + self.cfg.show_min_height:
+                for op in verifiers:
+                    if operators.show(op, piece):
+                        self.verified.add(piece)
+                        self.event("piece_shown", role=op.role, piece=piece, shown=float(len(op.shown)))
+
+    def end_tick(self) -> None:
+        """Scenario logic at the end of tick ``self.tick``: light, timeline, supply, operators."""
+        self.light.tick()
+        self.world.set_lamp(self.light.level)
+        for kind in self.timeline.pop(self.tick):
+            self._scheduled(kind)
+        held = self.held_names()
+        stored = self.pieces.stored(held)
+        w = operators.World(stored=stored, in_basket=self.pieces.in_basket(held),
+                            dark=self.light.level < self.sc.light.dark_threshold,
+                            no_bricks=not self.pieces.loose(held))
+        for op in self.ops:
+            was = op.state
+            for kind, detail in operators.tick_operator(op, self.tick, w):
+                self.event(kind, **detail)
+            if op.role == "collector" and was != op.state:
+                if op.state == "present":
+                    self._bring_basket()
+                elif op.state == "gone":
+                    self._take_basket()
+        for kind, detail in operators.tick_helper(self.helper, self.tick, w):
+            self.event(kind, **detail)
+            if kind == "helper_light_on":
+                self.light.last_switch = -1e9
+                self.light.restore(self.sim_time)
+                self.world.set_lamp(self.light.level)
+                self.event("light_on", by="helper")
+            elif kind == "helper_brings_bricks":
+                n = self._refill(self.sc.supply.helper_refill, force=True)
+                self.event("bricks_refilled", by="helper", count=float(n))
+        self._supply()
+        self._update_humans()
+
+    def _scheduled(self, kind: str) -> None:
+        if kind == "remove_button":
+            for b in self.world.by_class("button"):
+                self.world.remove(b.name)
+            self.event("button_removed")
+        elif kind == "bricks_run_out":
+            self.bricks_exhausted = True
+            self.event("bricks_ran_out")
+        elif kind == "light_off":
+            self.light.off()
+            self.world.set_lamp(0.0)
+            self.event("light_off")
+
+    def _update_humans(self) -> None:
+        shown = {o.role: o for o in self.ops if o.in_view}
+        for role, body in self.bodies.items():
+            if role == "helper":
+                humans.place(self.cid, body, self.helper.in_view, False)
+            else:
+                op = shown.get(role)
+                humans.place(self.cid, body, op is not None, bool(op and op.thumbs_up))
+
+    # --- bricks: supply, basket ---------------------------------------------------
+    def _free_spot(self, center: list[float], size: list[float], clearance: float = 0.07) -> tuple[float, float] | None:
+        others = [p.getBasePositionAndOrientation(o.body, physicsClientId=self.cid)[0]
+                  for o in self.world.objects.values() if o.cls not in ("storage_area", "assembly_area")]
+        for _ in range(30):
+            x = center[0] + self.rng.uniform(-size[0] / 2, size[0] / 2)
+            y = center[1] + self.rng.uniform(-size[1] / 2, size[1] / 2)
+            if all((x - q[0]) ** 2 + (y - q[1]) ** 2 >= clearance ** 2 for q in others):
+                return x, y
+        return None
+
+    def _new_brick(self, cls: str) -> bool:
+        sup = self.sc.supply
+        spot = self._free_spot(sup.region_center, sup.region_size)
+        if spot is None:
+            return False
+        self._serial[cls] += 1
+        name = f"{cls}_s{self._serial[cls]}"
+        template = next((s for s in self.sc.objects if s.cls == cls), None)
+        spec = ObjectSpec(name=name, cls=cls, xy=list(spot),
+                          size=template.size if template else None, mass=template.mass if template else None,
+                          friction=template.friction if template else 0.8)
+        self.world.add(spec, spot[0], spot[1], 0.0)
+        return True
+
+    def _supply(self) -> None:
+        sup = self.sc.supply
+        if not sup.enabled or self.bricks_exhausted:
+            return
+        loose = self.pieces.loose(self.held_names())
+        for cls, keep in sup.keep.items():
+            have = sum(1 for n in loose if self.world.objects[n].cls == cls)
+            if have >= keep or len(self.world.by_class(cls)) >= sup.max_bricks:
+                self._missing_since.pop(cls, None)
+                continue
+            since = self._missing_since.setdefault(cls, self.tick)
+            if self.tick - since >= sup.refill_delay_ticks and self._new_brick(cls):
+                self._missing_since.pop(cls, None)
+                self.event("brick_supplied", cls=cls)
+
+    def _refill(self, pairs: int, force: bool = False) -> int:
+        n = 0
+        for _ in range(pairs):
+            for cls in ("green_brick", "orange_brick"):
+                n += self._new_brick(cls)
+        return n
+
+    def _bring_basket(self) -> None:
+        if self.world.by_class("basket"):
+            return
+        spec = next((s for s in self.sc.objects if s.cls == "basket"),
+                    ObjectSpec(name="basket", cls="basket", xy=list(self.sc.basket_xy)))
+        self.world.add(spec, self.sc.basket_xy[0], self.sc.basket_xy[1], 0.0)
+
+    def _take_basket(self) -> None:
+        held = self.held_names()
+        inside = self.pieces.in_basket(held)
+        for g in inside:
+            orange = self.pieces.orange_of(g)
+            self.pieces.forget(g)
+            self.world.remove(g)
+            if orange:
+                self.world.remove(orange)
+        self.collected += len(inside)
+        for b in self.world.by_class("basket"):
+            self.world.remove(b.name)
+        self.event("basket_taken", pieces=float(len(inside)))
+
+    # --- sensors --------------------------------------------------------------
+    def proprio(self, tick: int) -> list[tuple[str, object, dict]]:
+        """(kind, message, key params) for joints, both grippers and both range sensors."""
+        names, q, v, e = self.robot.joint_states()
+        out: list[tuple[str, object, dict]] = [
+            ("joints", JointState(tick=tick, stamp=self.sim_time, names=names, position=q, velocity=v, effort=e), {})
+        ]
+        for side in SIDES:
+            holding = self.grasper.holding(side) is not None
+            force = self.robot.finger_force(side) if holding or self.robot.gripper_target[side] < 0.999 else 0.0
+            out.append(("gripper", GripperState(tick=tick, stamp=self.sim_time, side=side, holding=holding,
+                                                opening=self.robot.opening(side), force=force), {"side": side}))
+            dist, _body = self.robot.range_ray(side, self.cfg.range_max)
+            lo, hi = self.robot.pad_span(side)
+            out.append(("range", RangeState(tick=tick, stamp=self.sim_time, side=side, distance=dist,
+                                            max_range=self.cfg.range_max,
+                                            object_between_pads=bool(_body >= 0 and lo <= dist <= hi)),
+                        {"side": side}))
+        return out
+
+    def place_cameras(self) -> None:
+        top = TABLE_TOP + self.cfg.ceiling_height
+        self.cams["ceiling"].set_pose(np.array([TABLE_CENTER[0], TABLE_CENTER[1] - 0.05, top]),
+                                      np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0]))
+        hp, hr = self.robot.link_pose("head_camera_link")
+        self.cams["head"].set_pose(hp, hr[:, 2], np.array([0.0, 0.0, 1.0]))
+
+    def render(self, tick: int) -> list[tuple[CameraInfo, Image]]:
+        self.place_cameras()
+        amb, dif = self.light.coefficients()
+        out = []
+        for name, cam in self.cams.items():
+            t0 = time.perf_counter()
+            fr = cam.render(self.cid, amb, dif)
+            self.timing["render"] += time.perf_counter() - t0
+            self.timing["frames"] += 1
+            pos, quat = cam.pose()
+            info = CameraInfo(tick=tick, stamp=self.sim_time, camera=name, width=cam.width, height=cam.height,
+                              fx=cam.fx, fy=cam.fy, cx=cam.cx, cy=cam.cy, pose=Pose(position=pos, orientation=quat),
+                              has_depth=cam.has_depth)
+            img = Image(tick=tick, stamp=self.sim_time, camera=name, width=cam.width, height=cam.height,
+                        encoding="rgb8", data=fr.rgb.tobytes(),
+                        depth_encoding="32FC1" if fr.depth is not None else "",
+                        depth=fr.depth.astype("<f4").tobytes() if fr.depth is not None else b"")
+            out.append((info, img))
+        return out
+
+    def truth(self, tick: int) -> SimTruth:
+        objs = []
+        for o in self.world.objects.values():
+            pos, orn = p.getBasePositionAndOrientation(o.body, physicsClientId=self.cid)
+            objs.append(TruthObject(name=o.name, cls=o.cls, position=[round(v, 6) for v in pos],
+                                    orientation=[round(v, 6) for v in orn], size=list(o.size)))
+        held = self.held_names()
+        holding = {s: n for s in SIDES if (n := self.grasper.holding(s))}
+        ops_in_view = [o for o in self.ops if o.in_view]
+        return SimTruth(
+            tick=tick, sim_time=round(self.sim_time, 6), light_level=round(self.light.level, 6), objects=objs,
+            assembled=len(self.pieces.pieces()), stored=len(self.pieces.stored(held)), verified=len(self.verified),
+            in_basket=len(self.pieces.in_basket(held)),
+            humans_present=[o.role for o in ops_in_view] + (["helper"] if self.helper.in_view else []),
+            thumbs_up=[o.role for o in ops_in_view if o.thumbs_up],
+            button_present=bool(self.world.by_class("button")),
+            bricks_on_table=len(self.pieces.loose(held)), holding=holding,
+        )
