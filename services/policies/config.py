@@ -1,0 +1,18 @@
+"""The policies service's configuration (defaults are the embedded default)."""
+
+from __future__ import annotations
+
+import msgspec
+
+from services.policies.executive import ExecutiveConfig
+
+
+class Config(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    side: str = "right"  # the primary arm
+    input_timeout: float = 2.0  # s wall: how long a tick waits for joints, Percept(k), MotivationState(k)
+    clock_timeout: float = 0.5  # s: poll period of the stop flag while waiting for a tick
+    novelty_timeout: float = 0.3  # s: motivation/novelty query timeout (then the local buffer)
+    ltm: bool = True  # use the LTM (goals, policies, contexts; records and models written back)
+    ltm_timeout: float = 2.0  # s per LTM query attempt (in the background thread)
+    goal: str = ""  # fixed goal instead of motivation's selected goal ("" = follow motivation)
+    executive: ExecutiveConfig = msgspec.field(default_factory=ExecutiveConfig)

@@ -1,0 +1,390 @@
+"""The executive: the selected goal -> a policy -> one tick of motor commands.
+
+Policy choice for the selected goal (``MotivationState.selected_goal``):
+
+1. the goal is unknown in LTM -> failure "goal G unknown in LTM", arm to the safe pose;
+2. the goal is already achieved in this percept -> idle (hold);
+3. a virtual goal (origin ``virtual``) -> its utility model (section 4.2), learned on-line;
+4. the LTM contexts of the goal whose conditions hold now: the policy with the highest
+   success rate (Laplace (s+1)/(s+f+2)) among those that reached it at least once and
+   did not just fail (a policy that failed waits ``retry_after`` ticks);
+5. else the goal's ``target`` hint ``policy`` (designer given);
+6. else exploration for novelty (the goals of the novelty drive end here too).
+
+Objects and places of a policy: ``Policy.params`` overlaid with the goal's ``target``
+hints (``object``, ``place``, ``to``, ...). A hint ``<key>_when_<scalar>`` replaces
+``<key>`` while that percept scalar is > 0.5 (for example ``object: green_brick,
+object_when_piece_in_assembly_area: orange_brick``). Values may be ``a|b`` lists: the
+first class perceived now is used.
+
+Preemption rule (when the selected goal changes while a policy runs):
+
+- every commanded motion is one tick long, so the switch happens at the next tick
+  boundary, after the motion of this tick (the atomic motion) has been executed;
+- a skill in an atomic phase (closing or releasing the gripper, pressing, lifting a
+  fresh grasp) finishes that phase first (at most ``cfg.atomic_ticks`` ticks);
+- a held piece is never dropped in mid-air: if the gripper holds something and the new
+  policy does not use a held piece (put_object_in, show_object), the executive first
+  sets it down on the table below (``set_down``), then switches;
+- the interrupted policy is reported ``aborted`` with the reason; it is not recorded as
+  a failure in the LTM contexts.
+
+Every tick produces a command for the arm (the current position when there is nothing
+to do) so that the robot side's watchdog never fires; failures become a status with the
+reason and the arm goes to the safe pose. ``step`` never raises.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import msgspec
+
+from motive.messages import PolicyStatus, WorldModelError
+from services.policies.exploration import ExploreConfig, Explorer, NoveltyFn
+from services.policies.kinematics import ArmKinematics, IKError
+from services.policies.learner import UtilityLearner
+from services.policies.skills import SKILLS, Skill, SkillConfig
+from services.policies.types import Action, Observation, StepResult
+from services.policies.world_model import WorldModel, action_vector
+
+log = logging.getLogger("policies.executive")
+
+USES_HELD = ("put_object_in", "show_object", "set_down")
+
+
+class ExecutiveConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    skills: SkillConfig = msgspec.field(default_factory=SkillConfig)
+    explore: ExploreConfig = msgspec.field(default_factory=ExploreConfig)
+    context_scalars: list[str] = msgspec.field(
+        default_factory=lambda: ["holding", "human_present", "verifier_present", "collector_present",
+                                 "button_present", "basket_present", "piece_in_assembly_area"]
+    )  # binarized (> 0.5) into the context of an LTM record; bricks_on_table as > 0
+    exploration_goals: list[str] = msgspec.field(default_factory=list)  # goals always served by exploration
+    retry_after: int = 5  # ticks a policy that just failed is not chosen again for the same goal
+    atomic_ticks: int = 3  # at most this many ticks to finish an atomic phase before a switch
+    reflex: bool = True  # close the gripper when an object is between the pads (while exploring)
+    reflex_open_after: int = 2  # reopen after this many ticks if nothing was caught
+    learn_every: int = 1  # world-model and utility-model updates every N ticks
+    store_every: int = 25  # store learning utility models in LTM every N updates
+    table_z: float = -0.18  # m, default table height in the base frame
+
+
+@dataclass
+class Running:
+    goal: str
+    policy: str  # policy id ("explore", "set_down", a LTM policy id, "um:<goal>")
+    kind: str  # skill name, "explore" or "utility_model"
+    skill: Skill | None
+    context: dict[str, float]
+    started: int
+    achieved: bool = False
+    atomic_waited: int = 0
+    then: str | None = None  # goal to switch to after a set_down
+
+
+@dataclass
+class TickOutput:
+    action: Action
+    statuses: list[PolicyStatus] = field(default_factory=list)
+    world_model: WorldModelError | None = None
+    step_ms: float = 0.0
+
+
+class Executive:
+    def __init__(self, cfg: ExecutiveConfig, kin: ArmKinematics, knowledge: Any = None,
+                 novelty: NoveltyFn | None = None) -> None:
+        self.cfg = cfg
+        self.kin = kin
+        self.knowledge = knowledge  # services.policies.knowledge.Knowledge or None (no LTM)
+        self.explorer = Explorer(kin, cfg.explore, novelty)
+        self.world_model = WorldModel()
+        self.learners: dict[str, UtilityLearner] = {}
+        self.current: Running | None = None
+        self.failed_at: dict[tuple[str, str], int] = {}
+        self.held: dict[str, Any] = {}
+        self.reflex_closed: int = -1
+        self.gripper_cmd: str | None = None
+        self._prev: tuple[Observation, Action] | None = None
+        self.stats = {"ticks": 0, "errors": 0, "successes": 0, "failures": 0, "aborted": 0}
+
+    # --- helpers ----------------------------------------------------------------------
+    def context(self, obs: Observation) -> dict[str, float]:
+        ctx = {n: 1.0 if obs.scalar(n) > 0.5 else 0.0 for n in self.cfg.context_scalars}
+        ctx["bricks_on_table"] = 1.0 if obs.scalar("bricks_on_table") > 0 else 0.0
+        return ctx
+
+    def _status(self, obs: Observation, run: Running | None, res: StepResult | None,
+                result: str | None = None, reason: str | None = None) -> PolicyStatus:
+        return PolicyStatus(
+            tick=obs.tick, policy=run.policy if run else "", goal_id=run.goal if run else "",
+            phase=res.phase if res else "", result=result or (res.result if res else "idle"),
+            reason=reason if reason is not None else (res.reason if res else ""),
+            progress=float(res.progress) if res else 0.0,
+        )
+
+    def _params(self, goal: Any, policy_params: dict[str, Any], obs: Observation) -> dict[str, Any]:
+        params = dict(policy_params)
+        hints = dict(goal.target) if goal is not None else {}
+        for k, v in list(hints.items()):
+            if "_when_" in k:
+                continue
+            params[k] = v
+        for k, v in hints.items():
+            if "_when_" in k:
+                base, scalar = k.split("_when_", 1)
+                if obs.scalar(scalar) > 0.5:
+                    params[base] = v
+        for k in ("object", "place"):
+            v = params.get(k)
+            if isinstance(v, str) and "|" in v:
+                opts = v.split("|")
+                params[k] = next((o for o in opts if obs.objects(o)), opts[0])
+        params.pop("policy", None)
+        return params
+
+    def _choose_policy(self, goal_id: str, goal: Any, obs: Observation) -> tuple[str, str, dict] | None:
+        """(policy id, skill, params) for a goal, or None for exploration."""
+        kn = self.knowledge
+        now = self.context(obs)
+        best, best_score = None, -1.0
+        if kn is not None:
+            from services.policies.knowledge import context_matches
+
+            for c in kn.contexts_for(goal_id):
+                if c.successes < 1 or not context_matches(c.conditions, now):
+                    continue
+                if obs.tick - self.failed_at.get((goal_id, c.policy), -10**9) < self.cfg.retry_after:
+                    continue
+                score = (c.successes + 1) / (c.successes + c.failures + 2)
+                if score > best_score and kn.policy(c.policy) is not None:
+                    best, best_score = c.policy, score
+        if best is None and goal is not None and goal.target.get("policy"):
+            pid = goal.target["policy"]
+            if obs.tick - self.failed_at.get((goal_id, pid), -10**9) >= self.cfg.retry_after:
+                best = pid
+        if best is None:
+            return None
+        pol = kn.policy(best) if kn is not None else None
+        skill = pol.skill if pol is not None else best
+        params = self._params(goal, pol.params if pol is not None else {}, obs)
+        return best, skill, params
+
+    def _start(self, goal_id: str, obs: Observation) -> tuple[Running | None, PolicyStatus | None]:
+        ctx = self.context(obs)
+        if goal_id == "" :
+            return None, None
+        goal = self.knowledge.goal(goal_id) if self.knowledge is not None else None
+        if goal_id in self.cfg.exploration_goals:
+            return Running(goal_id, "explore", "explore", None, ctx, obs.tick), None
+        if goal is None:
+            return None, PolicyStatus(tick=obs.tick, policy="", goal_id=goal_id, phase="",
+                                      result="failure", reason=f"goal {goal_id} unknown in LTM")
+        if goal.origin == "virtual":
+            lr = self.learners.get(goal_id)
+            if lr is None:
+                lr = self.learners[goal_id] = UtilityLearner(self.kin, goal_id, goal, self.cfg)
+            return Running(goal_id, lr.policy_id, "utility_model", None, ctx, obs.tick), None
+        chosen = self._choose_policy(goal_id, goal, obs)
+        if chosen is None:
+            return Running(goal_id, "explore", "explore", None, ctx, obs.tick), None
+        pid, skill, params = chosen
+        if skill == "explore":
+            return Running(goal_id, pid, "explore", None, ctx, obs.tick), None
+        if skill == "utility_model":
+            lr = self.learners.get(goal_id)
+            if lr is None:
+                lr = self.learners[goal_id] = UtilityLearner(self.kin, goal_id, goal, self.cfg)
+            return Running(goal_id, pid, "utility_model", None, ctx, obs.tick), None
+        cls = SKILLS.get(skill)
+        if cls is None:
+            return None, PolicyStatus(tick=obs.tick, policy=pid, goal_id=goal_id, phase="", result="failure",
+                                      reason=f"policy {pid}: unknown skill {skill}")
+        if skill == "put_object_in" and "held_height" not in params and self.held.get("size"):
+            params["held_height"] = float(self.held["size"][2])
+        if skill == "set_down":
+            params.setdefault("table_z", self.cfg.table_z)
+        sk = cls(self.kin, self.cfg.skills, params)
+        return Running(goal_id, pid, skill, sk, ctx, obs.tick), None
+
+    def start_skill(self, goal_id: str, policy: str, skill: str, params: dict[str, Any], obs: Observation) -> None:
+        """Run a skill directly (tests, benchmarks, designer tools): no LTM involved."""
+        sk = SKILLS[skill](self.kin, self.cfg.skills, params)
+        self.current = Running(goal_id, policy, skill, sk, self.context(obs), obs.tick)
+
+    def reset_episode(self) -> None:
+        """The robot side was reset: drop the running policy and per-episode state."""
+        self.current = None
+        self.held = {}
+        self.reflex_closed = -1
+        self._prev = None
+
+    def safe_action(self, obs: Observation) -> Action:
+        return Action(arm=self.kin.ready.copy(), speed=self.cfg.skills.speed, gripper=None)
+
+    # --- the tick ---------------------------------------------------------------------
+    def step(self, obs: Observation, goal_id: str | None = None) -> TickOutput:
+        """One tick; ``goal_id`` None means the motivation state's selected goal."""
+        t0 = time.perf_counter()
+        self.stats["ticks"] += 1
+        try:
+            out = self._step(obs, goal_id)
+        except Exception as exc:  # noqa: BLE001 - the executive never crashes
+            self.stats["errors"] += 1
+            log.exception("executive step failed at tick %d", obs.tick)
+            self.current = None
+            out = TickOutput(self.safe_action(obs), [PolicyStatus(
+                tick=obs.tick, policy="", goal_id=goal_id or "", phase="", result="failure",
+                reason=f"internal error: {exc!r}")])
+        if out.action.arm is None:
+            out.action.arm = obs.q.copy()
+        if out.action.gripper is not None:
+            self.gripper_cmd = out.action.gripper
+        self._prev = (obs, out.action)
+        out.step_ms = (time.perf_counter() - t0) * 1000
+        return out
+
+    def _learn(self, obs: Observation) -> WorldModelError | None:
+        if self._prev is None:
+            return None
+        pobs, pact = self._prev
+        s0, m0 = self.world_model.state(pobs)
+        s1, m1 = self.world_model.state(obs)
+        a = action_vector(pobs.tool, pact.tool_target if pact.tool_target is not None else pobs.tool,
+                          (pact.gripper or self.gripper_cmd) == "close")
+        pred = self.world_model.predict(pobs.tool, s0, m0, a)
+        valid = m0 & m1
+        err = self.world_model.error(pred, s1, valid)
+        self.world_model.errors.append(err)
+        if obs.tick % max(1, self.cfg.learn_every) == 0:
+            self.world_model.learn(pobs.tool, s0, m0, a, s1, m1)
+        names = [n for n, v in zip(self.world_model.variables, valid, strict=True) if v]
+        return WorldModelError(tick=obs.tick, model_id=self.world_model.id, error=err, variables=names,
+                               predicted=[float(p) for p, v in zip(pred, valid, strict=True) if v],
+                               actual=[float(p) for p, v in zip(s1, valid, strict=True) if v])
+
+    def _step(self, obs: Observation, goal_id: str | None) -> TickOutput:
+        wm = self._learn(obs)
+        mot = obs.motivation
+        if goal_id is None:
+            goal_id = mot.selected_goal if mot is not None else ""
+        achieved = set(mot.achieved) if mot is not None else set()
+        statuses: list[PolicyStatus] = []
+        cur = self.current
+
+        if cur is not None and cur.goal in achieved:
+            cur.achieved = True
+        # --- preemption ---
+        if cur is not None and cur.goal != goal_id and cur.then is None:
+            sk = cur.skill
+            if sk is not None and sk.atomic() and cur.atomic_waited < self.cfg.atomic_ticks:
+                cur.atomic_waited += 1  # finish the atomic phase first
+            elif obs.holding and cur.kind != "set_down" and not self._next_uses_held(goal_id, obs):
+                statuses.append(self._status(obs, cur, None, "aborted", f"preempted by {goal_id or 'no goal'}"))
+                self.stats["aborted"] += 1
+                self._sync_learner(cur)
+                sd = SKILLS["set_down"](self.kin, self.cfg.skills, {
+                    "table_z": self.cfg.table_z,
+                    "held_height": float(self.held.get("size", [0, 0, 0.05])[2])})
+                cur = self.current = Running(cur.goal, "set_down", "set_down", sd, cur.context, obs.tick,
+                                             then=goal_id)
+            else:
+                statuses.append(self._status(obs, cur, None, "aborted", f"preempted by {goal_id or 'no goal'}"))
+                self.stats["aborted"] += 1
+                self._sync_learner(cur)
+                cur = self.current = None
+        if cur is not None and cur.then is not None and cur.skill is not None and cur.skill.finished:
+            cur = self.current = None
+
+        # --- start ---
+        if cur is None and goal_id:
+            if goal_id in achieved and goal_id not in self.cfg.exploration_goals:
+                return self._finish(obs, TickOutput(Action(arm=obs.q.copy()), statuses, wm),
+                                    PolicyStatus(tick=obs.tick, policy="", goal_id=goal_id, phase="",
+                                                 result="idle", reason="goal already achieved"))
+            cur, err = self._start(goal_id, obs)
+            self.current = cur
+            if err is not None:
+                self.stats["failures"] += 1
+                statuses.append(err)
+                return self._finish(obs, TickOutput(self.safe_action(obs), statuses, wm), None)
+        if cur is None:
+            return self._finish(obs, TickOutput(Action(arm=obs.q.copy()), statuses, wm),
+                                PolicyStatus(tick=obs.tick, policy="", goal_id="", phase="", result="idle"))
+
+        # --- run ---
+        if cur.kind == "explore":
+            res = self.explorer.step(obs)
+        elif cur.kind == "utility_model":
+            res = self.learners[cur.goal].step(obs, cur.goal in achieved, wm)
+        else:
+            assert cur.skill is not None
+            res = cur.skill.step(obs)
+            if cur.skill.held:
+                self.held = dict(cur.skill.held)
+        if res.result in ("success", "failure"):
+            self._end(obs, cur, res)
+            if res.result == "failure":
+                res.action = self.safe_action(obs) if not obs.holding else res.action
+        statuses.append(self._status(obs, cur, res))
+        return self._finish(obs, TickOutput(res.action, statuses, wm), None)
+
+    def _finish(self, obs: Observation, out: TickOutput, idle: PolicyStatus | None) -> TickOutput:
+        if idle is not None:
+            out.statuses.append(idle)
+        self._reflex(obs, out.action)
+        return out
+
+    def _reflex(self, obs: Observation, action: Action) -> None:
+        """Close the gripper when something is between the pads, unless a skill owns the gripper."""
+        cur = self.current
+        owns = cur is not None and cur.kind not in ("explore", "utility_model")
+        if not self.cfg.reflex or owns or action.gripper is not None:
+            return
+        if obs.holding:
+            self.reflex_closed = -1
+            return
+        if self.reflex_closed >= 0:
+            if obs.tick - self.reflex_closed >= self.cfg.reflex_open_after:
+                action.gripper = "open"
+                self.reflex_closed = -1
+            return
+        if obs.between_pads and obs.gripper_open:
+            action.gripper = "close"
+            self.reflex_closed = obs.tick
+
+    def _next_uses_held(self, goal_id: str, obs: Observation) -> bool:
+        if not goal_id or self.knowledge is None:
+            return False
+        goal = self.knowledge.goal(goal_id)
+        if goal is None or goal.origin == "virtual":
+            return False
+        chosen = self._choose_policy(goal_id, goal, obs)
+        return chosen is not None and chosen[1] in USES_HELD
+
+    def _sync_learner(self, run: Running) -> None:
+        if run.kind == "utility_model" and run.goal in self.learners:
+            self.learners[run.goal].store(self.knowledge)
+
+    def _end(self, obs: Observation, run: Running, res: StepResult) -> None:
+        ok = res.result == "success"
+        self.stats["successes" if ok else "failures"] += 1
+        if run.kind == "set_down":
+            self.current = None
+            return
+        success = run.achieved or (ok and obs.motivation is None)
+        if obs.motivation is not None and ok and run.goal in set(obs.motivation.achieved):
+            success = True
+        if not success:
+            self.failed_at[(run.goal, run.policy)] = obs.tick
+        if self.knowledge is not None and run.goal and run.kind not in ("explore",):
+            self.knowledge.record(run.goal, run.policy, run.context, success, obs.tick)
+        self.current = None
+        try:
+            if not obs.holding:
+                self.held = {}
+        except IKError:
+            pass

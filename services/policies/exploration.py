@@ -1,0 +1,142 @@
+"""Novelty exploration: N random candidate actions, their predicted next states, the most
+novel one executed.
+
+A candidate is a gripper target over the table (random, within ``max_step`` of the tool,
+low over the table more often than high, so that objects get touched by chance). Its
+predicted next state is kinematic: the tool at the target, the gripper speed of that
+motion, and the percept variables that follow from it (distance and bearing to the
+object in focus). Candidates are scored by the ``motivation/novelty`` queryable (the
+motivation service's trajectory buffer); if the query fails or times out, by a local
+buffer of the last M states with the paper's formula (n = 0.5). The most novel
+reachable candidate is executed. Every executed step is kept in ``trajectory``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import random
+from collections import deque
+from collections.abc import Callable
+
+import msgspec
+import numpy as np
+
+from services.policies.kinematics import ArmKinematics, IKError
+from services.policies.types import Action, Observation, StepResult
+
+log = logging.getLogger("policies.exploration")
+
+NoveltyFn = Callable[[list[str], list[list[float]]], "list[float] | None"]
+
+
+class ExploreConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    candidates: int = 25  # N
+    variables: list[str] = msgspec.field(
+        default_factory=lambda: ["focus_distance", "focus_angle", "gripper_speed"]
+    )  # predicted percept variables sent to motivation/novelty
+    x_range: list[float] = msgspec.field(default_factory=lambda: [0.50, 0.85])  # m, base frame
+    y_range: list[float] = msgspec.field(default_factory=lambda: [-0.55, 0.12])
+    z_above_table: list[float] = msgspec.field(default_factory=lambda: [0.015, 0.16])
+    low_fraction: float = 0.6  # fraction of candidates in the lowest quarter of z_above_table
+    max_step: float = 0.25  # m from the current tool position
+    table_z: float = -0.18  # m, used until the Percept shows the table height
+    buffer: int = 20  # M of the local fallback buffer
+    exponent: float = 0.5  # n
+    query_timeout: float = 0.3  # s
+    speed: float = 0.5
+    trajectory: int = 2000  # executed steps kept
+    seed: int = 0
+
+
+def local_novelty(buffer: list[np.ndarray], cands: np.ndarray, n: float) -> np.ndarray:
+    """Nov_k = 1/M sum_i dist(s_k, s_i)^n, normalized to [0, 1] over the candidates."""
+    if not buffer:
+        return np.ones(len(cands))
+    b = np.array(buffer)
+    d = np.linalg.norm(cands[:, None, :] - b[None, :, :], axis=-1) ** n
+    nov = d.mean(axis=1)
+    top = float(nov.max())
+    return nov / top if top > 0 else nov
+
+
+class Explorer:
+    """One exploration action per tick, chosen for novelty."""
+
+    def __init__(self, kin: ArmKinematics, cfg: ExploreConfig, novelty: NoveltyFn | None = None) -> None:
+        self.kin = kin
+        self.cfg = cfg
+        self.novelty = novelty
+        self.rng = random.Random(cfg.seed)
+        self.buffer: deque[np.ndarray] = deque(maxlen=cfg.buffer)
+        self.trajectory: deque[dict] = deque(maxlen=cfg.trajectory)
+        self.query_failures = 0
+        self.queries = 0
+        self.fallbacks = 0
+        self._skip_until = -1
+
+    def table_z(self, obs: Observation) -> float:
+        tops = [o.position[2] - o.size[2] for o in obs.objects() if o.size[2] > 0.005]
+        return float(np.median(tops)) if tops else self.cfg.table_z
+
+    def candidates(self, obs: Observation) -> list[np.ndarray]:
+        c, out = self.cfg, []
+        tz = self.table_z(obs)
+        lo, hi = c.z_above_table
+        for _ in range(c.candidates):
+            x = min(max(obs.tool[0] + self.rng.uniform(-c.max_step, c.max_step), c.x_range[0]), c.x_range[1])
+            y = min(max(obs.tool[1] + self.rng.uniform(-c.max_step, c.max_step), c.y_range[0]), c.y_range[1])
+            if self.rng.random() < c.low_fraction:
+                z = tz + self.rng.uniform(lo, lo + (hi - lo) / 4)
+            else:
+                z = tz + self.rng.uniform(lo, hi)
+            out.append(np.array([x, y, z]))
+        return out
+
+    def predict(self, obs: Observation, target: np.ndarray, period: float = 1.0) -> dict[str, float]:
+        """Kinematic prediction of the percept variables after moving the tool to ``target``."""
+        pred = {n: obs.scalar(n) for n in self.cfg.variables}
+        fobj = obs.track(obs.percept.focus) if obs.percept else None
+        if fobj is not None:
+            d = np.array(fobj.position) - target
+            pred["focus_distance"] = float(np.linalg.norm(d))
+            pred["focus_angle"] = float(math.atan2(d[1], d[0]))
+        pred["gripper_speed"] = float(np.linalg.norm(target - obs.tool)) / period
+        pred["tool_x"], pred["tool_y"], pred["tool_z"] = (float(v) for v in target)
+        return pred
+
+    def score(self, obs: Observation, preds: list[dict[str, float]]) -> tuple[np.ndarray, str]:
+        names = list(self.cfg.variables)
+        rows = [[p.get(n, 0.0) for n in names] for p in preds]
+        if self.novelty is not None and obs.tick >= self._skip_until:
+            self.queries += 1
+            nov = self.novelty(names, rows)
+            if nov is not None and len(nov) == len(rows):
+                self.query_failures = 0
+                return np.array(nov, dtype=float), "motivation"
+            self.query_failures += 1
+            if self.query_failures >= 3:
+                self._skip_until = obs.tick + 10  # do not pay the timeout every tick
+        self.fallbacks += 1
+        local = [[p["tool_x"], p["tool_y"], p["tool_z"]] + r for p, r in zip(preds, rows, strict=True)]
+        return local_novelty(list(self.buffer), np.array(local), self.cfg.exponent), "local"
+
+    def step(self, obs: Observation) -> StepResult:
+        cands = self.candidates(obs)
+        preds = [self.predict(obs, t) for t in cands]
+        nov, source = self.score(obs, preds)
+        for k in np.argsort(-nov):
+            t = cands[int(k)]
+            try:
+                res = self.kin.ik(t, 0.0, seed=obs.q)
+            except IKError:
+                continue
+            p = preds[int(k)]
+            self.buffer.append(np.array([p["tool_x"], p["tool_y"], p["tool_z"]]
+                                        + [p.get(n, 0.0) for n in self.cfg.variables]))
+            self.trajectory.append({"tick": obs.tick, "tool": obs.tool.tolist(), "target": t.tolist(),
+                                    "novelty": float(nov[int(k)]), "source": source,
+                                    "predicted": {n: p.get(n, 0.0) for n in self.cfg.variables}})
+            act = Action(arm=res.q, speed=self.cfg.speed, tool_target=t)
+            return StepResult(act, "explore", "running", f"novelty {nov[int(k)]:.2f} ({source})")
+        return StepResult(Action(arm=obs.q.copy()), "explore", "running", "no reachable candidate")

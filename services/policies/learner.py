@@ -1,0 +1,112 @@
+"""The policy of a virtual goal: follow (and learn on-line) its expected-utility model.
+
+Each tick: the sample (distance to the goal's object, gripper speed) is added to the
+model's trace, closed as reached when the motivation service reports the goal achieved
+(or, without motivation, when the world model was surprised by the goal's object);
+a few SGD steps; then N candidate tool targets around the object and around the tool
+are predicted kinematically (next distance, next speed) and the one of highest expected
+utility is executed, with an exploration rate that falls as the goal is reached more
+often. The gripper stays open: the close-gripper reflex of the executive does grasping.
+"""
+
+from __future__ import annotations
+
+import random
+from typing import Any
+
+import numpy as np
+
+from motive.messages import WorldModelError
+from motive.messages.ltm import Policy
+from services.policies.kinematics import ArmKinematics, IKError
+from services.policies.types import Action, Observation, StepResult
+from services.policies.utility import UtilityModel
+
+
+class UtilityLearner:
+    def __init__(self, kin: ArmKinematics, goal_id: str, goal: Any, cfg: Any, seed: int = 0) -> None:
+        self.kin = kin
+        self.goal_id = goal_id
+        target = dict(getattr(goal, "target", {}) or {})
+        self.cls = str(target.get("object", ""))
+        self.policy_id = f"um_{goal_id}"
+        self.um = UtilityModel(self.policy_id, goal_id, seed=seed)
+        self.cfg = cfg
+        self.rng = random.Random(seed)
+        self.n_candidates = 25
+        self.max_step = 0.15
+        self.steps = 0
+        self._stored_at = 0
+        self.last_u = 0.0
+
+    def _object(self, obs: Observation):
+        if self.cls:
+            o = obs.nearest(self.cls)
+            if o is not None:
+                return o
+        if obs.percept is not None and obs.percept.focus >= 0:
+            o = obs.track(obs.percept.focus)
+            if o is not None and not self.cls:
+                self.cls = o.cls
+            return o
+        return None
+
+    def step(self, obs: Observation, achieved: bool, wm: WorldModelError | None) -> StepResult:
+        self.steps += 1
+        o = self._object(obs)
+        if o is None:
+            return StepResult(Action(arm=obs.q.copy()), "search", "running",
+                              f"object {self.cls or 'in focus'} not perceived")
+        pos = np.array(o.position, dtype=float)
+        mid = pos - np.array([0, 0, 0.5 * o.size[2]])
+        d = float(o.distance.get("right", np.linalg.norm(pos - obs.tool)))
+        reached = achieved
+        if obs.motivation is None and wm is not None and wm.error > 1.0:
+            reached = True
+        self.um.observe(d, obs.tool_speed, reached)
+        self.um.train(steps=10)
+        # candidates: around the object (at its mid height and above it) and around the tool
+        cands = []
+        for _ in range(self.n_candidates):
+            r = self.rng.random()
+            if r < 0.5:
+                t = mid + np.array([self.rng.uniform(-0.06, 0.06), self.rng.uniform(-0.06, 0.06),
+                                    self.rng.uniform(0.0, 0.08)])
+            else:
+                t = obs.tool + np.array([self.rng.uniform(-1, 1) for _ in range(3)]) * self.max_step
+            step = t - obs.tool
+            n = float(np.linalg.norm(step))
+            if n > self.max_step:
+                t = obs.tool + step / n * self.max_step
+            t[2] = max(t[2], mid[2] - 0.5 * o.size[2] + 0.012)
+            cands.append(t)
+        # the gradient step: move so that distance and speed change along +dU
+        g = self.um.gradient(d, obs.tool_speed)
+        toward = (mid - obs.tool) / max(1e-6, float(np.linalg.norm(mid - obs.tool)))
+        mag = float(np.clip(-g[0] * 0.1 + g[1] * 0.05, -self.max_step, self.max_step))
+        cands.append(obs.tool + toward * max(0.01, abs(mag)) * (1 if mag >= 0 else -1))
+        preds = [(float(np.linalg.norm(mid - t)), float(np.linalg.norm(t - obs.tool))) for t in cands]
+        explore = max(0.05, 0.5 / (1 + self.um.reached))
+        order = [self.um.choose(preds, explore)]
+        order += [int(i) for i in np.argsort(-self.um.value(np.array([p[0] for p in preds]),
+                                                            np.array([p[1] for p in preds])))]
+        for k in order:
+            try:
+                res = self.kin.ik(cands[k], 0.0, seed=obs.q)
+            except IKError:
+                continue
+            self.last_u = float(self.um.value(*preds[k])[0])
+            act = Action(arm=res.q, speed=0.5, tool_target=cands[k])
+            return StepResult(act, "learn", "running",
+                              f"U={self.last_u:.2f} samples={len(self.um.samples)} reached={self.um.reached}")
+        return StepResult(Action(arm=obs.q.copy()), "learn", "running", "no reachable candidate")
+
+    def store(self, knowledge: Any) -> None:
+        """Put the model (with its curve) and its policy in LTM."""
+        if knowledge is None:
+            return
+        knowledge.put_model(self.um.to_model(name=f"utility model of {self.goal_id}", policy=self.policy_id))
+        knowledge.put_policy(Policy(id=self.policy_id, name=f"follow {self.um.id}", skill="utility_model",
+                                    params={"object": self.cls}, model_id=self.um.id,
+                                    doc=f"learned on-line for goal {self.goal_id}"))
+        self._stored_at = self.um.updates

@@ -1,0 +1,65 @@
+"""The policies service (the executive): one tick of motor commands per clock tick, in lockstep.
+
+Loop: wait for ``clock`` k -> observe (joints, Percept(k), MotivationState(k)) -> the
+executive's step -> commands, ``policies/status`` and ``policies/world_model`` stamped k
+-> ``clock/ack/policies`` k. The ack is sent for every tick, also when the step failed
+or there was nothing to do. A clock that goes back (the robot side was reset or
+restarted) starts a new episode: the running policy is dropped, learned models are kept.
+"""
+
+from __future__ import annotations
+
+import threading
+
+from motive.service import Service
+from services.policies.config import Config
+from services.policies.executive import Executive
+from services.policies.kinematics import ArmKinematics
+from services.policies.robot_io import RobotIO
+
+
+class PoliciesService(Service[Config]):
+    """Policies: the executive, the Table 2 skills, exploration and utility models."""
+
+    name = "policies"
+    Config = Config
+
+    def __init__(self, config: Config, bus) -> None:
+        super().__init__(config, bus)
+        cfg = config
+        self.kin = ArmKinematics(cfg.side)
+        self.io = RobotIO(bus, self.kin, cfg.side, cfg.input_timeout, novelty_timeout=cfg.novelty_timeout)
+        self.knowledge = None
+        if cfg.ltm:
+            from services.policies.knowledge import Knowledge
+
+            self.knowledge = Knowledge(bus, timeout=cfg.ltm_timeout)
+        self.executive = Executive(cfg.executive, self.kin, self.knowledge, self.io.novelty)
+        self.last_tick = -1
+
+    def run(self, stop: threading.Event) -> None:
+        cfg = self.config
+        while not stop.is_set():
+            tick = self.io.next_tick(cfg.clock_timeout)
+            if tick is None:
+                continue
+            if tick <= self.last_tick:
+                self.log.info("clock went back %d -> %d: new episode", self.last_tick, tick)
+                self.executive.reset_episode()
+            try:
+                obs = self.io.observe(tick)
+                out = self.executive.step(obs, cfg.goal or None)
+                self.io.send(out, tick)
+            except Exception:  # noqa: BLE001 - never miss an ack
+                self.log.exception("tick %d failed", tick)
+            finally:
+                self.io.ack(tick)
+            self.last_tick = tick
+
+    def close(self) -> None:
+        if self.knowledge is not None:
+            for lr in self.executive.learners.values():
+                lr.store(self.knowledge)
+            self.knowledge.flush(3.0)
+            self.knowledge.close()
+        self.kin.close()

@@ -1,0 +1,93 @@
+"""grasp_object: approach above the object, descend, close on the range sensor, lift.
+
+Phases: approach -> descend -> close -> lift. The close-gripper reflex fires when
+``sensors/range/<side>`` reports an object between the pads (or when the descent
+arrived). Success when the gripper reports holding after the lift.
+Params: ``object`` (class, default green_brick), ``track_id`` (optional).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.policies.skills.base import Skill
+from services.policies.types import Observation, StepResult
+
+
+class GraspObject(Skill):
+    name = "grasp_object"
+    needs_holding = False
+
+    def __init__(self, *a, **kw) -> None:
+        super().__init__(*a, **kw)
+        self.cls = str(self.params.get("object", "green_brick"))
+        self.track_id = int(self.params.get("track_id", -1))
+        self.obj_pos: np.ndarray | None = None
+        self.obj_size: list[float] = [0.05, 0.05, 0.05]
+        self.retries = 0
+
+    def atomic(self) -> bool:
+        return self.phase in ("close", "lift")
+
+    def _update_object(self, obs: Observation, required: bool) -> None:
+        o = self.find(obs, self.cls, self.track_id) if not required else self.need(obs, self.cls, self.track_id)
+        if o is not None:
+            self.track_id = o.track_id
+            self.obj_pos = np.array(o.position, dtype=float)
+            self.obj_size = list(o.size)
+
+    def grasp_point(self) -> np.ndarray:
+        assert self.obj_pos is not None
+        h = max(0.0, float(self.obj_size[2]))
+        table = self.obj_pos[2] - h
+        z = max(self.obj_pos[2] - self.cfg.grasp_depth * h, table + self.cfg.min_tool_z_above_table)
+        return np.array([self.obj_pos[0], self.obj_pos[1], z])
+
+    def above(self) -> np.ndarray:
+        assert self.obj_pos is not None
+        return np.array([self.obj_pos[0], self.obj_pos[1], self.obj_pos[2] + self.cfg.approach_height])
+
+    def _step(self, obs: Observation) -> StepResult:
+        if self.phase == "start":
+            if obs.holding:
+                return self.failure(self.hold(obs), "gripper already holding something")
+            self._update_object(obs, required=True)
+            self.set_phase("approach")
+            return self.running(self.move(obs, self.above(), gripper="open"))
+        if self.phase == "approach":
+            self._update_object(obs, required=False)  # re-aim while the object is in view
+            if self.arrived(obs) and float(np.linalg.norm(obs.tool[:2] - self.obj_pos[:2])) < 0.02:
+                self.set_phase("descend")
+                return self.running(self.move(obs, self.grasp_point(), gripper="open"))
+            if self.phase_ticks > self.cfg.phase_ticks:
+                self.set_phase("descend")
+                return self.running(self.move(obs, self.grasp_point(), gripper="open"))
+            return self.running(self.move(obs, self.above(), gripper="open"))
+        if self.phase == "descend":
+            if obs.between_pads or self.arrived(obs):
+                self.set_phase("close")
+                return self.running(self.hold(obs, gripper="close"), "reflex: object between pads"
+                                    if obs.between_pads else "descent arrived")
+            return self.running(self.move(obs, self.grasp_point(), gripper="open"))
+        if self.phase == "close":
+            if obs.holding:
+                self.held = {"cls": self.cls, "size": self.obj_size, "track_id": self.track_id}
+                self.set_phase("lift")
+                lift = self.grasp_point() + np.array([0, 0, self.cfg.lift_height])
+                return self.running(self.move(obs, lift, gripper="close"))
+            if self.phase_ticks >= self.cfg.close_ticks:
+                if self.retries < self.cfg.grasp_retries:
+                    self.retries += 1
+                    self.set_phase("approach")
+                    self._update_object(obs, required=False)
+                    return self.running(self.move(obs, self.above(), gripper="open"), "missed, retrying")
+                return self.failure(self.hold(obs, gripper="open"), "closed but not holding")
+            return self.running(self.hold(obs, gripper="close"))
+        if self.phase == "lift":
+            lift = self.grasp_point() + np.array([0, 0, self.cfg.lift_height])
+            if not obs.holding:
+                return self.failure(self.hold(obs, gripper="open"), "dropped the object while lifting")
+            if self.arrived(obs):
+                return self.success(self.hold(obs, gripper="close"), f"holding {self.cls}")
+            return self.running(self.move(obs, lift, gripper="close"))
+        return self.failure(self.hold(obs), f"unknown phase {self.phase}")

@@ -1,0 +1,68 @@
+"""press_object: press an object (the button) with the closed gripper.
+
+Phases: above -> press (the tool ``press_depth`` below the button's top) -> dwell
+(one tick) -> up. Success when the press reached its depth and the arm is back up;
+the reason says how the light changed. Params: ``object`` (default button).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.policies.skills.base import Skill
+from services.policies.types import Observation, StepResult
+
+
+class PressObject(Skill):
+    name = "press_object"
+
+    def __init__(self, *a, **kw) -> None:
+        super().__init__(*a, **kw)
+        self.cls = str(self.params.get("object", "button"))
+        self.pos: np.ndarray | None = None
+        self.light0 = 0.0
+        self.min_z = 1e9
+
+    def atomic(self) -> bool:
+        return self.phase in ("press", "dwell")
+
+    def _above(self) -> np.ndarray:
+        return self.pos + np.array([0, 0, self.cfg.approach_height])
+
+    def _down(self) -> np.ndarray:
+        return self.pos - np.array([0, 0, self.cfg.press_depth])
+
+    def _step(self, obs: Observation) -> StepResult:
+        if self.phase == "start":
+            o = self.need(obs, self.cls)
+            self.pos = np.array(o.position, dtype=float)
+            self.light0 = obs.scalar("light")
+            self.set_phase("above")
+            return self.running(self.move(obs, self._above(), "close"))
+        if self.phase == "above":
+            o = self.find(obs, self.cls)
+            if o is not None:
+                self.pos = np.array(o.position, dtype=float)
+            if self.arrived(obs):
+                self.set_phase("press")
+                return self.running(self.move(obs, self._down(), "close", speed=0.4))
+            return self.running(self.move(obs, self._above(), "close"))
+        if self.phase == "press":
+            self.min_z = min(self.min_z, float(obs.tool[2]))
+            if self.arrived(obs) or obs.tool[2] <= self.pos[2] + 0.004:
+                self.set_phase("dwell")
+                return self.running(self.hold(obs, "close"))
+            return self.running(self.move(obs, self._down(), "close", speed=0.4))
+        if self.phase == "dwell":
+            self.min_z = min(self.min_z, float(obs.tool[2]))
+            self.set_phase("up")
+            return self.running(self.move(obs, self._above(), "close"))
+        if self.phase == "up":
+            if self.arrived(obs):
+                if self.min_z > self.pos[2] + 0.01:
+                    return self.failure(self.hold(obs), f"press did not reach the {self.cls} "
+                                        f"({(self.min_z - self.pos[2]) * 100:.1f} cm above its top)")
+                dl = obs.scalar("light") - self.light0
+                return self.success(self.hold(obs), f"pressed {self.cls}; light {dl:+.2f}")
+            return self.running(self.move(obs, self._above(), "close"))
+        return self.failure(self.hold(obs), f"unknown phase {self.phase}")

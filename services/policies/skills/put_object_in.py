@@ -1,0 +1,103 @@
+"""put_object_in: carry the held piece to a place from the Percept and release it there.
+
+Places: ``assembly_area``, ``storage_area``, ``basket`` (flat areas or a container:
+the piece is released above their top), or ``green_brick`` (on top of the green brick,
+the one nearest the assembly area). In an area the release spot is the free point
+farthest from the pieces already there. Phases: carry -> lower -> release -> retreat.
+Params: ``place`` (class), ``held_height`` (m, default from the grasp or 0.05).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.policies.skills.base import Skill, SkillError
+from services.policies.types import Observation, StepResult
+
+AREAS = ("assembly_area", "storage_area", "basket")
+
+
+class PutObjectIn(Skill):
+    name = "put_object_in"
+    needs_holding = True
+
+    def __init__(self, *a, **kw) -> None:
+        super().__init__(*a, **kw)
+        self.place = str(self.params.get("place", self.params.get("target", "storage_area")))
+        self.held_height = float(self.params.get("held_height", 0.05))
+        self.spot: np.ndarray | None = None  # xy and the top z of what we put it on
+
+    def atomic(self) -> bool:
+        return self.phase == "release"
+
+    def choose_spot(self, obs: Observation) -> np.ndarray:
+        if self.place in AREAS:
+            area = self.need(obs, self.place)
+            c = np.array(area.position, dtype=float)
+            half = np.maximum(np.array(area.size[:2], dtype=float) / 2 - 0.035, 0.0)
+            others = [np.array(o.position[:2]) for o in obs.objects()
+                      if o.cls not in AREAS and o.track_id != area.track_id
+                      and np.all(np.abs(np.array(o.position[:2]) - c[:2]) <= half + 0.05)]
+            best, best_d = c[:2], -1.0
+            for gx in np.linspace(-1, 1, 5):
+                for gy in np.linspace(-1, 1, 5):
+                    p = c[:2] + np.array([gx, gy]) * half
+                    d = min((float(np.linalg.norm(p - o)) for o in others), default=1.0)
+                    d -= 0.01 * float(np.linalg.norm(p - c[:2]))  # prefer the centre among equals
+                    if d > best_d:
+                        best, best_d = p, d
+            return np.array([best[0], best[1], c[2]])
+        objs = obs.objects(self.place)
+        if not objs:
+            raise SkillError(f"place {self.place} not perceived")
+        ref = obs.nearest("assembly_area")
+        if ref is not None:
+            o = min(objs, key=lambda o: float(np.linalg.norm(np.array(o.position[:2]) - np.array(ref.position[:2]))))
+        else:
+            o = obs.nearest(self.place)
+        return np.array(o.position, dtype=float)
+
+    def release_point(self) -> np.ndarray:
+        assert self.spot is not None
+        z = self.spot[2] + self.held_height / 2 + self.cfg.release_clearance
+        return np.array([self.spot[0], self.spot[1], z])
+
+    def carry_point(self, obs: Observation) -> np.ndarray:
+        assert self.spot is not None
+        z = max(self.release_point()[2] + self.cfg.approach_height, self.spot[2] + self.cfg.carry_height)
+        return np.array([self.spot[0], self.spot[1], z])
+
+    def _step(self, obs: Observation) -> StepResult:
+        if self.phase == "start":
+            if not obs.holding:
+                raise SkillError("nothing in the gripper to put")
+            self.spot = self.choose_spot(obs)
+            self.set_phase("carry")
+            self._carry = self.carry_point(obs)
+            return self.running(self.move(obs, self._carry, gripper="close"))
+        if self.phase == "carry":
+            if not obs.holding:
+                return self.failure(self.hold(obs, "open"), "dropped the piece while carrying")
+            if self.arrived(obs):
+                self.set_phase("lower")
+                return self.running(self.move(obs, self.release_point(), gripper="close"))
+            return self.running(self.move(obs, self._carry, gripper="close"))
+        if self.phase == "lower":
+            if self.arrived(obs):
+                self.set_phase("release")
+                return self.running(self.hold(obs, gripper="open"))
+            return self.running(self.move(obs, self.release_point(), gripper="close"))
+        if self.phase == "release":
+            if obs.holding and self.phase_ticks <= self.cfg.close_ticks:
+                return self.running(self.hold(obs, gripper="open"))
+            if obs.holding:
+                return self.failure(self.hold(obs, "open"), "gripper did not release")
+            self.set_phase("retreat")
+            up = self.release_point() + np.array([0, 0, self.cfg.approach_height])
+            self._up = up
+            return self.running(self.move(obs, up, gripper="open"))
+        if self.phase == "retreat":
+            if self.arrived(obs):
+                return self.success(self.hold(obs, "open"), f"put in {self.place}")
+            return self.running(self.move(obs, self._up, gripper="open"))
+        raise SkillError(f"unknown phase {self.phase}")

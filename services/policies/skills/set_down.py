@@ -1,0 +1,58 @@
+"""set_down: put a held piece down on the table straight below, then open (preemption).
+
+The executive runs it before switching away from a goal while something is held and
+the new policy does not use a held piece, so that nothing is dropped in mid-air.
+Params: ``table_z`` (m, the table height in the base frame), ``held_height``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.policies.skills.base import Skill
+from services.policies.types import Observation, StepResult
+
+
+class SetDown(Skill):
+    name = "set_down"
+
+    def atomic(self) -> bool:
+        return True  # never interrupted: it is what makes an interruption safe
+
+    def _step(self, obs: Observation) -> StepResult:
+        z_table = float(self.params.get("table_z", -0.18))
+        h = float(self.params.get("held_height", 0.05))
+        if self.phase == "start":
+            if not obs.holding:
+                return self.success(self.hold(obs, "open"), "nothing held")
+            self._down = np.array([obs.tool[0], obs.tool[1], z_table + h / 2 + 0.01])
+            self.set_phase("lower")
+            return self.running(self.move(obs, self._down, "close"))
+        if self.phase == "lower":
+            if self.arrived(obs):
+                self.set_phase("release")
+                return self.running(self.hold(obs, "open"))
+            return self.running(self.move(obs, self._down, "close"))
+        if self.phase == "release":
+            self._up = obs.tool + np.array([0, 0, self.cfg.approach_height])
+            self.set_phase("retreat")
+            return self.running(self.move(obs, self._up, "open"))
+        if self.phase == "retreat":
+            if self.arrived(obs):
+                return self.success(self.hold(obs, "open"), "set down")
+            return self.running(self.move(obs, self._up, "open"))
+        return self.failure(self.hold(obs), f"unknown phase {self.phase}")
+
+
+class SafePose(Skill):
+    """Move the arm to the safe (ready) pose, gripper unchanged."""
+
+    name = "safe_pose"
+
+    def _step(self, obs: Observation) -> StepResult:
+        from services.policies.types import Action
+
+        q = self.kin.ready
+        if self.ticks > 1 and float(np.max(np.abs(obs.q - q))) < 0.05:
+            return self.success(Action(arm=q.copy()), "in safe pose")
+        return self.running(Action(arm=q.copy(), speed=self.cfg.speed))

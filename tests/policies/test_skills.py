@@ -1,0 +1,136 @@
+"""Each skill's state machine on a kinematic table world (tests/policies/kinworld.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from motive.messages import PerceivedHuman
+from services.policies.skills import SKILLS, SkillConfig
+from tests.policies.kinworld import TABLE_Z, KinWorld, Obj, run_skill
+
+CFG = SkillConfig()
+
+
+def make(kin, name, params=None):
+    return SKILLS[name](kin, CFG, params or {})
+
+
+def phases(results):
+    out = []
+    for r in results:
+        if not out or out[-1] != r.phase:
+            out.append(r.phase)
+    return out
+
+
+def test_grasp_object_succeeds_and_lifts(kin):
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+    res = run_skill(w, make(kin, "grasp_object", {"object": "green_brick"}))
+    assert res[-1].result == "success", res[-1].reason
+    assert phases(res)[:4] == ["approach", "descend", "close", "lift"]
+    assert w.held is not None and w.tool[2] > TABLE_Z + 0.12
+
+
+def test_grasp_fails_when_object_not_perceived(kin):
+    w = KinWorld(kin, [])
+    res = run_skill(w, make(kin, "grasp_object", {"object": "green_brick"}))
+    assert res[-1].result == "failure" and "not perceived" in res[-1].reason
+
+
+def test_grasp_fails_on_ungraspable_after_retry(kin):
+    w = KinWorld(kin, [Obj("button", [0.70, -0.20], graspable=False)])
+    res = run_skill(w, make(kin, "grasp_object", {"object": "button"}))
+    assert res[-1].result == "failure" and "not holding" in res[-1].reason
+    assert sum(1 for r in res if r.reason == "missed, retrying") == 1
+
+
+def test_grasp_reports_no_ik_solution(kin):
+    w = KinWorld(kin, [Obj("green_brick", [1.40, -0.20])])
+    res = run_skill(w, make(kin, "grasp_object", {"object": "green_brick"}))
+    assert res[-1].result == "failure" and "no IK solution" in res[-1].reason
+
+
+def test_put_object_in_area_and_on_green(kin):
+    area = Obj("assembly_area", [0.68, -0.05], size=[0.16, 0.16, 0.0], flat=True)
+    w = KinWorld(kin, [Obj("green_brick", [0.72, -0.30]), area])
+    assert run_skill(w, make(kin, "grasp_object"))[-1].result == "success"
+    res = run_skill(w, make(kin, "put_object_in", {"place": "assembly_area", "held_height": 0.05}))
+    assert res[-1].result == "success", res[-1].reason
+    assert phases(res) == ["carry", "lower", "release", "retreat"]
+    g = w.objects[0]
+    assert abs(g.xy[0] - 0.68) < 0.09 and abs(g.xy[1] + 0.05) < 0.09 and w.held is None
+    # orange on top of the green brick
+    w.objects.append(Obj("orange_brick", [0.60, -0.35]))
+    assert run_skill(w, make(kin, "grasp_object", {"object": "orange_brick"}))[-1].result == "success"
+    res = run_skill(w, make(kin, "put_object_in", {"place": "green_brick", "held_height": 0.05}))
+    assert res[-1].result == "success", res[-1].reason
+    o = w.objects[2]
+    assert abs(o.z0 - g.top) < 1e-6 and np.linalg.norm(np.array(o.xy) - np.array(g.xy)) < 0.02
+
+
+def test_put_fails_without_held_piece(kin):
+    w = KinWorld(kin, [Obj("storage_area", [0.7, -0.3], size=[0.2, 0.2, 0.0], flat=True)])
+    res = run_skill(w, make(kin, "put_object_in", {"place": "storage_area"}))
+    assert res[-1].result == "failure" and "nothing in the gripper" in res[-1].reason
+
+
+def test_push_object_moves_it_to_destination(kin):
+    w = KinWorld(kin, [Obj("orange_brick", [0.70, -0.15])])
+    res = run_skill(w, make(kin, "push_object", {"object": "orange_brick", "to": [0.70, -0.30]}))
+    assert res[-1].result == "success", res[-1].reason
+    assert "push" in phases(res)
+    assert np.linalg.norm(np.array(w.objects[0].xy) - [0.70, -0.30]) < CFG.push_tol
+
+
+def test_press_object_reaches_the_button(kin):
+    w = KinWorld(kin, [Obj("button", [0.65, -0.25], size=[0.05, 0.05, 0.02], graspable=False)])
+    res = run_skill(w, make(kin, "press_object"))
+    assert res[-1].result == "success", res[-1].reason
+    assert phases(res) == ["above", "press", "dwell", "up"]
+
+
+def test_show_object_grasps_then_presents(kin):
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+    w.humans = [PerceivedHuman(badge_id=1, role="verifier", thumbs_up=False, bearing=0.1)]
+    res = run_skill(w, make(kin, "show_object", {"object": "green_brick"}))
+    assert res[-1].result == "success", res[-1].reason
+    assert phases(res)[-2:] == ["raise", "present"] and w.held is not None
+    assert w.tool[2] > 0.2
+
+
+def test_show_object_fails_without_human(kin):
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+    res = run_skill(w, make(kin, "show_object"))
+    assert res[-1].result == "failure" and "no human" in res[-1].reason
+
+
+def test_ask_nicely_says_help_and_waits_for_a_change(kin):
+    w = KinWorld(kin, [])
+    sk = make(kin, "ask_nicely")
+    obs = w.observe()
+    r = sk.step(obs)
+    assert r.action.say is not None and r.action.say[1] == "help"
+    for _ in range(3):
+        obs = w.advance(r.action)
+        r = sk.step(obs)
+        assert r.result == "running"
+    w.humans = [PerceivedHuman(badge_id=3, role="helper", thumbs_up=False, bearing=0.0)]
+    r = sk.step(w.advance(r.action))
+    assert r.result == "success" and "human_present" in r.reason
+
+
+def test_ask_nicely_times_out(kin):
+    w = KinWorld(kin, [])
+    res = run_skill(w, make(kin, "ask_nicely", {"timeout": 5}))
+    assert res[-1].result == "failure" and "timeout" in res[-1].reason and len(res) == 6
+
+
+def test_set_down_places_before_release(kin):
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+    assert run_skill(w, make(kin, "grasp_object"))[-1].result == "success"
+    res = run_skill(w, make(kin, "set_down", {"table_z": TABLE_Z, "held_height": 0.05}))
+    assert res[-1].result == "success"
+    assert w.held is None and abs(w.objects[0].z0 - TABLE_Z) < 1e-6
+    # it was released low, not dropped from the lift height
+    rel = next(i for i, r in enumerate(res) if r.action.gripper == "open")
+    assert rel >= 1
