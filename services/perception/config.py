@@ -24,6 +24,8 @@ class ColourClass(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     flat: bool = False  # a flat area on the table (height above the table must be small)
     max_height: float = 1.0  # m above the support: higher blobs are not this class (robot parts)
     graspable: bool = False  # a candidate for attention and for grasping
+    single: bool = False  # one instance at most: all its components are one object (an arm
+    # reaching over an area cuts it in two in the image)
 
 
 def _palette() -> dict[str, ColourClass]:
@@ -37,13 +39,16 @@ def _palette() -> dict[str, ColourClass]:
         "button": ColourClass(rgb=[230, 220, 40], s_min=150, max_height=0.15, max_area=0.02),
         "box": ColourClass(rgb=[120, 60, 160], s_min=110, s_max=200, max_height=0.5, max_area=0.05),
         "storage_area": ColourClass(
-            rgb=[200, 30, 30], s_min=160, flat=True, max_height=0.012, min_pixels=40, min_area=0.004
+            rgb=[200, 30, 30], s_min=160, flat=True, max_height=0.012, min_pixels=40, min_area=0.002,
+            single=True,
         ),
         "assembly_area": ColourClass(
-            rgb=[40, 80, 200], s_min=150, flat=True, max_height=0.012, min_pixels=40, min_area=0.004
+            rgb=[40, 80, 200], s_min=150, flat=True, max_height=0.012, min_pixels=40, min_area=0.002,
+            single=True,
         ),
         "basket": ColourClass(
-            rgb=[130, 90, 50], s_min=110, s_max=195, max_height=0.3, min_pixels=40, min_area=0.004
+            rgb=[130, 90, 50], s_min=110, s_max=195, max_height=0.3, min_pixels=40, min_area=0.002,
+            single=True,
         ),
     }
 
@@ -81,13 +86,15 @@ class HumansConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
         default_factory=lambda: {"1": "verifier", "2": "collector", "3": "helper"}
     )  # badge id -> operator role
     thumbs_up_id: int = 10  # marker shown next to the badge while satisfied
-    thumbs_max_dx: float = 3.0  # thumbs-up marker belongs to a badge within this many badge widths
+    thumbs_max_dx: float = 6.0  # thumbs-up marker belongs to a badge within this many badge widths
 
 
 class LightConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     # Piecewise-linear map from measured brightness (median V of background pixels, 0..255)
-    # to the light level [0, 1]; fitted by `python bench/calibrate_light.py`.
-    brightness: list[float] = msgspec.field(default_factory=lambda: [0.0, 255.0])
+    # to the light level [0, 1]; fitted by `python bench/calibrate_light.py`. Default: the
+    # simulator's renderer (TinyRenderer, ambient 0.04..0.75, diffuse 0.02..0.45 over the
+    # level, grey table (190, 190, 185)), where brightness = 18 + 208 * level.
+    brightness: list[float] = msgspec.field(default_factory=lambda: [18.0, 226.0])
     level: list[float] = msgspec.field(default_factory=lambda: [0.0, 1.0])
     source: str = "background"  # background: low-saturation pixels; image: whole-image mean
 

@@ -7,10 +7,13 @@
 - ``membership``: an object is *in* a region (storage area, assembly area, basket) when the
   image projection of its footprint point (its xy at its support height) lies inside the
   region blob's convex hull, so pieces occluding the region do not cut it apart.
-- ``GraspMemory``: what the primary gripper holds. While the gripper holds, the held object
-  is the one the gripper closed on: the track (visible or recently seen, because the arm
-  occludes it from the ceiling) nearest the tip within ``held_radius`` when holding began;
-  its class is kept while holding lasts. A visible object at the tip confirms it.
+- ``GraspMemory``: what the primary gripper holds. While the gripper is open, the piece
+  under it (the track, visible or recently seen since the arm occludes it from the ceiling,
+  nearest the tip in xy within ``held_radius``) is remembered; when holding begins, that is
+  the held object and its class is kept while holding lasts (from above, a lifted assembled
+  piece shows only its orange top). A piece seen at the tip while holding is the held one
+  (excluded from the table counts); seen as an assembled piece, it upgrades the class.
+  Holding with nothing remembered or seen: class ``unknown`` (neither piece scalar set).
 - ``counts``: the scene scalars of docs/contract.md section 4.
 """
 
@@ -107,39 +110,48 @@ class GraspMemory:
         self.held_cls = ""
         self.held_id = -1
         self._holding = False
+        self._cand: tuple[int, str] | None = None  # what is under the open gripper
 
     def update(
         self, holding: bool, tip: np.ndarray | None, objs: list[SceneObject],
         tracks: list[tuple[int, str, np.ndarray]],
     ) -> None:
         """``tracks``: (id, class, last position) of live tracks, including recently missed."""
-        if not holding or tip is None:
-            self._holding = False
-            self.held_cls, self.held_id = "", -1
+        if tip is None:
+            self._holding, self._cand = holding, None
+            self.held_cls, self.held_id = ("unknown" if holding else ""), -1
             return
-        visible = [o for o in objs if o.cls in PIECES]
-        near = [
-            (float(np.linalg.norm(o.position - tip)), o) for o in visible
-            if np.linalg.norm(o.position - tip) <= self.radius
-        ]
-        if near:
-            o = min(near, key=lambda x: x[0])[1]
-            if not self._holding or self.held_cls != "assembled_piece":
-                # keep "assembled" once known: from above, a lifted assembled piece shows its top only
-                self.held_cls = o.cls
-            self.held_id = o.track_id
-            o.held = True
-        elif not self._holding:
+        if not holding:
+            # remember the piece under the open gripper: it is what a grasp would close on
             cand = [
                 (float(np.linalg.norm((p - tip)[:2])), tid, c) for tid, c, p in tracks if c in PIECES
             ]
             cand = [x for x in cand if x[0] <= self.radius]
-            if cand:
-                _, self.held_id, self.held_cls = min(cand)
-        if self.held_id != -1:
-            for o in objs:
-                if o.track_id == self.held_id:
-                    o.held = True
+            self._cand = min(cand)[1:] if cand else None
+            self._holding = False
+            self.held_cls, self.held_id = "", -1
+            return
+        near = [
+            (float(np.linalg.norm(o.position - tip)), o) for o in objs
+            if o.cls in PIECES and np.linalg.norm(o.position - tip) <= self.radius
+        ]
+        seen = min(near, key=lambda x: x[0])[1] if near else None
+        if not self._holding:  # holding just began
+            if self._cand is not None:
+                self.held_id, self.held_cls = self._cand
+            elif seen is not None:
+                self.held_id, self.held_cls = seen.track_id, seen.cls
+            else:
+                self.held_id, self.held_cls = -1, "unknown"
+        if seen is not None:
+            seen.held = True
+            if seen.cls == "assembled_piece" or self.held_cls == "unknown":
+                self.held_cls = seen.cls  # seen assembled in the hand: that is more than memory
+            if self.held_id == -1:
+                self.held_id = seen.track_id
+        for o in objs:
+            if o.track_id == self.held_id:
+                o.held = True
         self._holding = True
 
 

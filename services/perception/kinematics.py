@@ -3,7 +3,7 @@
 The URDF XML is parsed once (joint origins ``xyz``/``rpy``, axes, types, limits); a link's
 pose in the ``base`` frame is the product of the joint transforms from the root to it.
 The tip velocity uses the geometric Jacobian (revolute: ``axis x (p_tip - p_joint)``,
-prismatic: ``axis``). No pybullet at run time.
+prismatic: ``axis``). No physics engine at run time.
 """
 
 from __future__ import annotations

@@ -38,12 +38,13 @@ def calibrate(samples: list[tuple[float, float]], bins: int = 12) -> tuple[list[
     if len(samples) < 2:
         raise ValueError("light calibration needs at least two samples")
     a = np.asarray(sorted(samples, key=lambda s: s[1]), dtype=float)
-    edges = np.linspace(a[:, 1].min(), a[:, 1].max() + 1e-9, bins + 1)
-    pts = []
-    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
-        m = (a[:, 1] >= lo) & (a[:, 1] < hi)
-        if m.any():
-            pts.append([a[m, 0].mean(), a[m, 1].mean(), m.sum()])
+    levels = np.unique(np.round(a[:, 1], 3))
+    if len(levels) <= bins:  # a few known levels: one point each
+        groups = [np.round(a[:, 1], 3) == lv for lv in levels]
+    else:
+        edges = np.linspace(a[:, 1].min(), a[:, 1].max() + 1e-9, bins + 1)
+        groups = [(a[:, 1] >= lo) & (a[:, 1] < hi) for lo, hi in zip(edges[:-1], edges[1:], strict=True)]
+    pts = [[a[m, 0].mean(), a[m, 1].mean(), m.sum()] for m in groups if m.any()]
     # pool adjacent violators on brightness (must increase with level)
     blocks = [[p[0] * p[2], p[1] * p[2], p[2]] for p in pts]
     i = 0
@@ -54,6 +55,6 @@ def calibrate(samples: list[tuple[float, float]], bins: int = 12) -> tuple[list[
             i = max(0, i - 1)
         else:
             i += 1
-    br = [round(b[0] / b[2], 3) for b in blocks]
-    lv = [round(b[1] / b[2], 4) for b in blocks]
+    br = [round(float(b[0] / b[2]), 3) for b in blocks]
+    lv = [round(float(b[1] / b[2]), 4) for b in blocks]
     return br, lv

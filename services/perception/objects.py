@@ -196,7 +196,10 @@ class ObjectDetector:
         H, W = lab.shape
         for i, name in enumerate(self.seg.names, start=1):
             c = cfg.classes[name]
-            mask = (lab == i).view(np.uint8)
+            own = lab == i
+            if c.flat:  # a flat area lies on the table: red/blue robot parts above it are not it
+                own &= np.abs(z - table_z) <= c.max_height + cfg.height_tol
+            mask = own.view(np.uint8)
             if int(mask.sum()) < c.min_pixels:
                 continue
             region = name == "basket" or c.flat
@@ -205,13 +208,25 @@ class ObjectDetector:
             elif self._open is not None:
                 mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self._open)
             n, cc, st, cen = cv2.connectedComponentsWithStats(mask, connectivity=8)
+            if c.single and n > 2:
+                keep = np.zeros(n, dtype=np.int32)
+                big = np.nonzero(st[1:, cv2.CC_STAT_AREA] >= c.min_pixels)[0] + 1
+                if len(big) > 1:
+                    keep[big] = 1
+                    cc = keep[cc]
+                    ys, xs = np.nonzero(cc)
+                    x0, y0 = int(xs.min()), int(ys.min())
+                    st = np.array([[0, 0, 0, 0, 0], [x0, y0, int(xs.max()) - x0 + 1,
+                                                     int(ys.max()) - y0 + 1, len(xs)]])
+                    cen = np.array([[0.0, 0.0], [xs.mean(), ys.mean()]])
+                    n = 2
             for k in range(1, n):
                 x, y, w, h, area_px = (int(v) for v in st[k])
                 if area_px < c.min_pixels:
                     continue
                 sub = cc[y : y + h, x : x + w] == k
                 if region:  # closing may cover pixels of other classes: use the class's own
-                    sub &= lab[y : y + h, x : x + w] == i
+                    sub &= own[y : y + h, x : x + w]
                 sub &= valid[y : y + h, x : x + w]
                 if not sub.any():
                     continue
@@ -220,6 +235,9 @@ class ObjectDetector:
                 top = float(np.percentile(zs, 90))
                 band = P[zs >= top - cfg.top_band]
                 pos = band.mean(axis=0).astype(np.float64)
+                if region:  # occluded in places: the centre of its extent, not of what shows
+                    lo, hi = band[:, :2].min(axis=0), band[:, :2].max(axis=0)
+                    pos[:2] = (lo + hi) / 2
                 # support: background / area pixels in a ring around the blob
                 m = cfg.ground_margin
                 y0, y1, x0, x1 = max(0, y - m), min(H, y + h + m), max(0, x - m), min(W, x + w + m)

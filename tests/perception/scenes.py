@@ -34,13 +34,14 @@ PALETTE = {
     "human": (90, 110, 140),
 }
 TABLE_Z = -0.18  # table top in the base frame
-BRICK = (0.025, 0.025, 0.02)  # half extents: 5 x 5 x 4 cm
+BRICK = (0.02, 0.02, 0.02)  # half extents: 4 cm cubes
 W, H = 320, 240
 
 
 def light_coeffs(level: float) -> tuple[float, float]:
     """(ambient, diffuse) of the renderer for a room light level in [0, 1]."""
-    return 0.08 + 0.52 * level, 0.04 + 0.31 * level
+    level = min(1.0, max(0.0, level))
+    return 0.04 + 0.71 * level, 0.02 + 0.43 * level
 
 
 def _quat_from_matrix(R: np.ndarray) -> list[float]:
@@ -85,8 +86,10 @@ class Cam:
         return fy, fy, (W - 1) / 2, (H - 1) / 2
 
 
-CEILING = Cam("ceiling", (0.75, 0.0, 1.25), (0.75, 0.0, TABLE_Z), (1.0, 0.0, 0.0), fov=55)
-HEAD = Cam("head", (0.06, 0.0, 0.69), (1.6, 0.0, 0.35), (0.0, 0.0, 1.0), fov=55, depth=False)
+# the shared conventions: ceiling 1 m above the table top looking down (image top = far edge),
+# head camera looking forward at where humans stand
+CEILING = Cam("ceiling", (0.8, -0.05, TABLE_Z + 1.0), (0.8, -0.05, TABLE_Z), (1.0, 0.0, 0.0), fov=45)
+HEAD = Cam("head", (0.06, 0.0, 0.69), (1.55, 0.0, 0.35), (0.0, 0.0, 1.0), fov=50, depth=False)
 
 
 @dataclass
@@ -109,7 +112,7 @@ class World:
 
     def __post_init__(self) -> None:
         self.client = p.connect(p.DIRECT)
-        self.box("table", (0.7, 0.9, 0.02), (0.75, 0.0, TABLE_Z - 0.02), truth=False)
+        self.box("table", (0.45, 0.7, 0.02), (0.8, 0.0, TABLE_Z - 0.02), truth=False)
 
     def close(self) -> None:
         if self.client >= 0:
@@ -147,15 +150,16 @@ class World:
         return o
 
     def area(self, cls: str, x: float, y: float, half=(0.1, 0.1)) -> None:
+        """A flat coloured patch (storage 0.2 m, assembly 0.14 m square in the sim)."""
         self.box(cls, (half[0], half[1], 0.001), (x, y, TABLE_Z + 0.001))
 
-    def basket(self, x: float, y: float, half=(0.1, 0.08), wall=0.04) -> float:
-        """A brown tray; returns the height of its floor."""
-        t = 0.004
+    def basket(self, x: float, y: float, half=(0.09, 0.09), wall=0.05) -> float:
+        """A brown open box (18 x 18 x 5 cm, 1 cm walls); returns the height of its floor."""
+        t = 0.01
         self.box("basket", (half[0], half[1], t / 2), (x, y, TABLE_Z + t / 2))
         for dx, dy, hx, hy in (
-            (half[0], 0, 0.004, half[1]), (-half[0], 0, 0.004, half[1]),
-            (0, half[1], half[0], 0.004), (0, -half[1], half[0], 0.004),
+            (half[0] - 0.005, 0, 0.005, half[1]), (-half[0] + 0.005, 0, 0.005, half[1]),
+            (0, half[1] - 0.005, half[0], 0.005), (0, -half[1] + 0.005, half[0], 0.005),
         ):
             self.box("basket", (hx, hy, wall / 2), (x + dx, y + dy, TABLE_Z + wall / 2), truth=False)
         return TABLE_Z + t
@@ -163,14 +167,14 @@ class World:
     def marker_texture(self, marker_id: int) -> int:
         if marker_id not in self._tex:
             d = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
-            img = cv2.aruco.generateImageMarker(d, marker_id, 240)
-            img = cv2.copyMakeBorder(img, 40, 40, 40, 40, cv2.BORDER_CONSTANT, value=255)
+            img = cv2.aruco.generateImageMarker(d, marker_id, 154)
+            img = cv2.copyMakeBorder(img, 51, 51, 51, 51, cv2.BORDER_CONSTANT, value=255)
             path = self.tmp / f"aruco_{marker_id}.png"
             cv2.imwrite(str(path), img)
             self._tex[marker_id] = p.loadTexture(str(path), physicsClientId=self.client)
         return self._tex[marker_id]
 
-    def marker(self, marker_id: int, pos, size: float = 0.16) -> int:
+    def marker(self, marker_id: int, pos, size: float = 0.2) -> int:
         b = p.loadURDF(
             str(Path(pybullet_data.getDataPath()) / "cube.urdf"), list(pos), globalScaling=size,
             useFixedBase=True, physicsClientId=self.client,
@@ -179,13 +183,15 @@ class World:
                             rgbaColor=[1, 1, 1, 1], physicsClientId=self.client)
         return b
 
-    def human(self, role: str, badge: int, y: float, thumbs: bool = False, x: float = 1.7,
+    def human(self, role: str, badge: int, y: float, thumbs: bool = False, x: float = 1.55,
               thumbs_id: int = 10) -> None:
-        """A person beyond the far edge of the table: a body, a badge on the chest, maybe a thumbs-up."""
-        self.box("human", (0.1, 0.18, 0.5), (x + 0.12, y, 0.0), truth=False)
-        self.marker(badge, (x, y, 0.3))
+        """A person beyond the far edge of the table: a body, a badge on the chest, maybe a
+        thumbs-up card held beside it (raised, on the side towards the table centre)."""
+        self.box("human", (0.1, 0.22, 0.35), (x, y, 0.45), truth=False)
+        self.marker(badge, (x - 0.01, y, 0.4))
         if thumbs:
-            self.marker(thumbs_id, (x, y - 0.25, 0.3), size=0.14)
+            side = -0.3 if y > 0 else 0.3
+            self.marker(thumbs_id, (x - 0.21, y + side, 0.7), size=0.16)
         self.humans.append({"role": role, "badge": badge, "thumbs": thumbs, "y": y})
 
     def render(self, cam: Cam, level: float, tick: int = 0) -> tuple[Image, CameraInfo]:
@@ -219,12 +225,13 @@ class World:
 def random_scene(world: World, seed: int) -> None:
     """A seeded table: areas, basket, button, box, loose and assembled bricks, some stored."""
     rng = np.random.default_rng(seed)
-    world.area("storage_area", 0.62, -0.38)
-    world.area("assembly_area", 0.62, 0.0)
-    floor = world.basket(1.0, -0.38) if rng.random() < 0.7 else None
-    taken: list[tuple[float, float]] = [(0.62, -0.38), (0.62, 0.0), (1.0, -0.38)]
+    sx, sy, ax, ay, bx, by = 0.55, -0.35, 0.55, 0.08, 1.05, -0.4
+    world.area("storage_area", sx, sy)
+    world.area("assembly_area", ax, ay, half=(0.07, 0.07))
+    floor = world.basket(bx, by) if rng.random() < 0.7 else None
+    taken: list[tuple[float, float]] = [(sx, sy), (ax, ay), (bx, by)]
 
-    def free(xr, yr, sep=0.09, tries=200):
+    def free(xr, yr, sep=0.1, tries=200):
         for _ in range(tries):
             x, y = rng.uniform(*xr), rng.uniform(*yr)
             if all(math.hypot(x - a, y - b) >= sep for a, b in taken):
@@ -232,29 +239,92 @@ def random_scene(world: World, seed: int) -> None:
                 return x, y
         return None
 
-    # pieces inside the regions: at most a few, spaced on a small grid
-    for i in range(int(rng.integers(0, 4))):
+    # pieces inside the regions, spaced on a small grid
+    for i in rng.permutation(4)[: int(rng.integers(0, 4))]:
         dx, dy = (-0.05 + 0.1 * (i % 2), -0.05 + 0.1 * (i // 2))
-        world.assembled(0.62 + dx, -0.38 + dy).inside = "storage_area"
+        world.assembled(sx + dx, sy + dy, yaw=rng.uniform(0, 0.3)).inside = "storage_area"
     if rng.random() < 0.5:
-        world.brick("green_brick", 0.62 + rng.uniform(-0.04, 0.04), rng.uniform(-0.04, 0.04))
+        world.brick("green_brick", ax + rng.uniform(-0.03, 0.03), ay + rng.uniform(-0.03, 0.03))
         world.truth[-1].inside = "assembly_area"
     if floor is not None:
         for i in range(int(rng.integers(0, 3))):
-            world.assembled(0.95 + 0.1 * i, -0.38, support=floor).inside = "basket"
+            world.assembled(bx - 0.04 + 0.08 * i, by, support=floor).inside = "basket"
     for _ in range(int(rng.integers(1, 5))):
-        xy = free((0.8, 1.1), (-0.2, 0.45))
+        xy = free((0.75, 1.12), (-0.2, 0.42))
         if xy:
             world.brick(str(rng.choice(["green_brick", "orange_brick"])), *xy, yaw=rng.uniform(0, 1.5))
     for _ in range(int(rng.integers(0, 3))):
-        xy = free((0.8, 1.1), (-0.2, 0.45))
+        xy = free((0.75, 1.12), (-0.2, 0.42))
         if xy:
             world.assembled(*xy, yaw=rng.uniform(0, 1.5))
     if rng.random() < 0.7:
-        xy = free((0.75, 1.1), (0.2, 0.5))
+        xy = free((0.75, 1.12), (0.1, 0.42))
         if xy:
-            world.box("button", (0.03, 0.03, 0.01), (xy[0], xy[1], TABLE_Z + 0.01))
+            world.box("button", (0.025, 0.025, 0.015), (xy[0], xy[1], TABLE_Z + 0.015))
     if rng.random() < 0.7:
-        xy = free((0.75, 1.1), (-0.2, 0.5))
+        xy = free((0.75, 1.12), (-0.2, 0.42))
         if xy:
-            world.box("box", (0.02, 0.02, 0.02), (xy[0], xy[1], TABLE_Z + 0.02))
+            world.box("box", (0.011, 0.011, 0.015), (xy[0], xy[1], TABLE_Z + 0.015))
+
+
+REGION_CLASSES = ("storage_area", "assembly_area", "basket")
+
+
+@dataclass
+class Match:
+    tp: int = 0
+    fp: int = 0
+    fn: int = 0
+    errors: list[float] = field(default_factory=list)  # m, matched pairs
+    misses: list[str] = field(default_factory=list)
+    extras: list[str] = field(default_factory=list)
+
+    def add(self, other: Match) -> None:
+        self.tp += other.tp
+        self.fp += other.fp
+        self.fn += other.fn
+        self.errors += other.errors
+        self.misses += other.misses
+        self.extras += other.extras
+
+    @property
+    def precision(self) -> float:
+        return self.tp / max(1, self.tp + self.fp)
+
+    @property
+    def recall(self) -> float:
+        return self.tp / max(1, self.tp + self.fn)
+
+
+def match(objects, truth, gate: float = 0.05) -> Match:
+    """Greedy same-class nearest matching of perceived objects (``cls``, ``position``) to
+    truth (``cls``, ``top``) within ``gate`` m in xy. Error: 3D for objects, xy for regions
+    (their truth height is the floor of the region, their visible top may be a rim)."""
+    pairs = []
+    for i, o in enumerate(objects):
+        for j, t in enumerate(truth):
+            if o.cls != t.cls:
+                continue
+            d = float(np.linalg.norm(np.asarray(o.position)[:2] - t.top[:2]))
+            if d <= gate:
+                e = d if t.cls in REGION_CLASSES else float(np.linalg.norm(np.asarray(o.position) - t.top))
+                pairs.append((d, e, i, j))
+    pairs.sort()
+    used_o, used_t = set(), set()
+    m = Match()
+    for _d, e, i, j in pairs:
+        if i in used_o or j in used_t:
+            continue
+        used_o.add(i)
+        used_t.add(j)
+        m.tp += 1
+        m.errors.append(e)
+    for i, o in enumerate(objects):
+        if i not in used_o:
+            m.fp += 1
+            m.extras.append(f"{o.cls}@{np.round(o.position, 3).tolist()}")
+    for j, t in enumerate(truth):
+        if j not in used_t:
+            m.fn += 1
+            m.misses.append(f"{t.cls}@{np.round(t.top, 3).tolist()}")
+    return m
