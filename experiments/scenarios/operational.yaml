@@ -9,10 +9,10 @@ name: operational
 description: "Section 4.3: assemble orange on green, store (red), verification and collection operators, lamp"
 objects:
   - {name: storage, cls: storage_area, xy: [0.62, -0.40]}
-  - {name: assembly, cls: assembly_area, xy: [0.86, -0.38]}
+  - {name: assembly, cls: assembly_area, xy: [0.82, -0.36]}
   - {name: button, cls: button, xy: [0.60, 0.00], jitter: 0.01, graspable: false}  # 0.05 m: press it from above
-  - {name: green_brick_1, cls: green_brick, xy: [0.74, -0.14], jitter: 0.02, yaw_jitter: 0.2}
-  - {name: orange_brick_1, cls: orange_brick, xy: [0.82, -0.12], jitter: 0.02, yaw_jitter: 0.2}
+  - {name: green_brick_1, cls: green_brick, xy: [0.74, -0.14], jitter: 0.02, yaw_jitter: 0.15}
+  - {name: orange_brick_1, cls: orange_brick, xy: [0.82, -0.12], jitter: 0.02, yaw_jitter: 0.15}
   - {name: basket, cls: basket, xy: [0.82, 0.10]}  # not on the table until the collector brings it
 basket_xy: [0.82, 0.10]
 light:

@@ -2,8 +2,9 @@
 when the gripper is closing, both fingers touch the same piece and that piece is
 graspable by size; released when the gripper opens.
 
-An object narrower than the closed finger gap (0.024 m) is never touched by both fingers
-and slips; one wider than the open gap (0.066 m) cannot get between them.
+The finger tips' gap is 0.024 m closed and 0.048 m open (robot.FINGER_CLOSED): an object
+narrower than 0.024 m is never touched by both fingers and slips; one wider than 0.048 m
+does not get between the tips.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from services.sim_baxter.robot import Robot
 from services.sim_baxter.world import World
 
 MIN_WIDTH = 0.026  # m: narrowest object that can be grasped (closed gap 0.024 m)
-MAX_WIDTH = 0.064  # m: widest (open gap 0.066 m)
+MAX_WIDTH = 0.048  # m: widest (open tip gap)
 
 
 @dataclass

@@ -28,6 +28,10 @@ HOME = {
     "left_w0": 0.67, "left_w1": 1.03, "left_w2": -0.50,
 }
 FINGER_OPEN = 0.020833  # m, each finger's travel (URDF limit)
+# Closed stop of each finger (software limit, like the real gripper's calibrated closed
+# position): the tips' gap is then 0.024 m closed .. 0.048 m open (pads 0.036 .. 0.060 m),
+# so an object narrower than 0.024 m is never pinched: it slips.
+FINGER_CLOSED = 0.00875
 PAD_START = 0.02 + 0.0083  # m along the approach axis from the gripper base to the pads
 PAD_END = 0.02 + 0.1127 + 0.02  # m: the finger tips
 
@@ -164,7 +168,7 @@ class Robot:
 
     def _set_fingers(self, side: str, opening: float, reset: bool = False) -> None:
         lj, rj = (self.joints[n] for n in self.fingers[side])
-        q = opening * FINGER_OPEN
+        q = FINGER_CLOSED + opening * (FINGER_OPEN - FINGER_CLOSED)
         for j, target in ((lj, q), (rj, -q)):
             if reset:
                 p.resetJointState(self.body, j.index, target, physicsClientId=self.cid)
@@ -182,7 +186,7 @@ class Robot:
 
     def opening(self, side: str) -> float:
         ql, qr = self.positions(list(self.fingers[side]))
-        return float(min(1.0, max(0.0, (ql - qr) / (2 * FINGER_OPEN))))
+        return float(min(1.0, max(0.0, ((ql - qr) / 2 - FINGER_CLOSED) / (FINGER_OPEN - FINGER_CLOSED))))
 
     def finger_force(self, side: str) -> float:
         states = p.getJointStates(self.body, [self.joints[n].index for n in self.fingers[side]], physicsClientId=self.cid)

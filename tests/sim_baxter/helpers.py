@@ -1,0 +1,160 @@
+"""Helpers of the sim_baxter tests: start the sim under the stack, drive it in lockstep,
+and an IK of the test's own (pybullet on the same URDF, in the test process)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from motive import keys as K
+from motive.bus import Bus
+from motive.clock import ClockFollower
+from motive.messages import GripperCommand, JointCommand, SimTruth
+from motive.testing import Stack
+
+ARM = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
+
+
+def start_sim(stack: Stack, *sets: str, scenario: str | Path = "bootstrap", name: str = "sim_baxter") -> None:
+    args = ["--set", f"scenario={scenario}"]
+    for s in sets:
+        args += ["--set", s]
+    stack.start_service("sim_baxter", *args, name=name)
+    stack.wait_alive([name], 30)
+
+
+def write_scenario(tmp: Path, base: str = "bootstrap", **over: object) -> Path:
+    """A copy of a shipped scenario with top-level fields replaced."""
+    src = Path(__file__).resolve().parents[2] / "experiments" / "scenarios" / f"{base}.yaml"
+    data = yaml.safe_load(src.read_text())
+    data.update(over)
+    out = tmp / f"{base}_test.yaml"
+    out.write_text(yaml.safe_dump(data))
+    return out
+
+
+class Driver:
+    """Drives a lockstep sim whose ``ack_from`` is ``[service]``: one ``step`` = one tick."""
+
+    def __init__(self, bus: Bus, service: str = "test") -> None:
+        self.bus = bus
+        self.clock = ClockFollower(bus, service)
+        self.truth = bus.latest(K.SIM_TRUTH)
+        self.joints = bus.latest(K.JOINTS)
+        self.grip = {s: bus.latest(K.GRIPPER, side=s) for s in ("right", "left")}
+        self.events = bus.inbox(K.SIM_EVENTS, 10000)
+        self.seen_events: list = []
+        self.tick = -1
+
+    def first(self, timeout: float = 30.0) -> int:
+        """Wait for the first clock (a sim started before this subscribed republishes on ack)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            c = self.clock.wait_tick(self.tick, 1.0)
+            if c is not None:
+                self.tick = c.tick
+                return c.tick
+            self.clock.ack(0)  # the sim waits for ack(0) of tick 0, which we may have missed
+        raise TimeoutError("no clock from the sim")
+
+    def step(self, n: int = 1, timeout: float = 30.0) -> SimTruth:
+        for _ in range(n):
+            self.clock.ack(self.tick)
+            c = self.clock.wait_tick(self.tick, timeout)
+            assert c is not None, f"no tick after {self.tick}"
+            self.tick = c.tick
+        # truth of this tick was published just before its clock
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline:
+            t = self.truth.get()
+            if t is not None and t.tick >= self.tick:
+                return t
+            time.sleep(0.01)
+        raise TimeoutError(f"no sim/truth for tick {self.tick}")
+
+    def drain_events(self) -> list:
+        self.seen_events += [r.msg for r in self.events.drain()]
+        return self.seen_events
+
+    def kinds(self) -> list[str]:
+        return [e.kind for e in self.drain_events()]
+
+    def q(self) -> dict[str, float]:
+        js = self.joints.get()
+        return dict(zip(js.names, js.position, strict=True))
+
+    def arm(self, names: list[str], values: list[float], side: str = "right", speed: float = 0.6,
+            mode: str = "position") -> None:
+        self.bus.publish(K.CMD_JOINTS, JointCommand(tick=self.tick, limb=side, mode=mode, names=names,
+                                                     values=values, speed=speed), limb=side)
+
+    def gripper(self, action: str, side: str = "right") -> None:
+        self.bus.publish(K.CMD_GRIPPER, GripperCommand(tick=self.tick, side=side, action=action), side=side)
+
+    def obj(self, name: str) -> np.ndarray:
+        t = self.truth.get()
+        return np.array(next(o.position for o in t.objects if o.name == name))
+
+
+class IK:
+    """The test's own kinematic model: pybullet IK on the same URDF, gripper pointing down."""
+
+    def __init__(self) -> None:
+        import pybullet as p
+
+        from services.sim_baxter.assets import baxter_urdf
+
+        self.p = p
+        self.c = p.connect(p.DIRECT)
+        self.body = p.loadURDF(str(baxter_urdf("fast")), useFixedBase=True, physicsClientId=self.c)
+        self.joints: dict[str, tuple[int, float, float]] = {}
+        self.link: dict[str, int] = {}
+        for i in range(p.getNumJoints(self.body, physicsClientId=self.c)):
+            ji = p.getJointInfo(self.body, i, physicsClientId=self.c)
+            self.link[ji[12].decode()] = i
+            if ji[2] != p.JOINT_FIXED:
+                self.joints[ji[1].decode()] = (i, ji[8], ji[9])
+        self.movable = sorted(self.joints, key=lambda n: self.joints[n][0])
+
+    def solve(self, pos: list[float], q_now: dict[str, float], side: str = "right",
+              yaw: float = 0.0) -> tuple[list[str], list[float]]:
+        p = self.p
+        for n, q in q_now.items():
+            p.resetJointState(self.body, self.joints[n][0], q, physicsClientId=self.c)
+        lo = [self.joints[n][1] for n in self.movable]
+        hi = [self.joints[n][2] for n in self.movable]
+        sol = p.calculateInverseKinematics(
+            self.body, self.link[f"{side}_gripper"], pos, p.getQuaternionFromEuler([np.pi, 0, yaw]),
+            lowerLimits=lo, upperLimits=hi, jointRanges=[h - lo_ for lo_, h in zip(lo, hi, strict=True)],
+            restPoses=[q_now[n] for n in self.movable], maxNumIterations=200, residualThreshold=1e-4,
+            physicsClientId=self.c)
+        d = dict(zip(self.movable, sol, strict=True))
+        names = [f"{side}_{j}" for j in ARM]
+        return names, [float(np.clip(d[n], self.joints[n][1], self.joints[n][2])) for n in names]
+
+
+def move_to(drv: Driver, ik: IK, pos: np.ndarray, ticks: int = 3, waypoints: int = 1, side: str = "right") -> None:
+    """Move the gripper tip to ``pos`` along ``waypoints`` straight-line segments (lockstep)."""
+    pos = np.asarray(pos, float)
+    start = np.asarray(_tip(drv, ik, side))
+    per = max(1, ticks // waypoints)
+    for a in np.linspace(0, 1, waypoints + 1)[1:]:
+        names, vals = ik.solve((start + (pos - start) * a).tolist(), drv.q(), side)
+        drv.arm(names, vals, side)
+        drv.step(per)
+
+
+def _tip(drv: Driver, ik: IK, side: str) -> list[float]:
+    p = ik.p
+    for n, q in drv.q().items():
+        p.resetJointState(ik.body, ik.joints[n][0], q, physicsClientId=ik.c)
+    return list(p.getLinkState(ik.body, ik.link[f"{side}_gripper"], computeForwardKinematics=True,
+                               physicsClientId=ik.c)[4])
+
+
+def python() -> str:
+    return sys.executable

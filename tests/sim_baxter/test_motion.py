@@ -1,0 +1,83 @@
+"""Joint commands reach their targets; grasping holds the green brick and not a too-small
+object (multi-process, lockstep driven by the test)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.sim_baxter.helpers import IK, Driver, move_to, start_sim
+
+pytestmark = pytest.mark.multiprocess
+
+TOLERANCE = 0.01  # rad: a position target is reached within this
+
+
+def test_joint_command_reaches_target(stack) -> None:
+    start_sim(stack, "ack_from=[test]", "cameras=false")
+    with stack.bus("test") as bus:
+        drv = Driver(bus)
+        drv.first()
+        drv.step()
+        q0 = drv.q()
+        target = {"right_s0": -0.3, "right_s1": -0.6, "right_e1": 1.5, "right_w1": 1.2}
+        drv.arm(list(target), list(target.values()), speed=0.5)
+        # s0 moves 0.38 rad at 0.5 * 1.5 rad/s: ~0.5 s; e1 0.44 rad; allow 3 ticks
+        drv.step(3)
+        q = drv.q()
+        for n, v in target.items():
+            assert abs(q[n] - v) < TOLERANCE, (n, q[n], v)
+        assert abs(q["right_e0"] - q0["right_e0"]) < 0.02  # untouched joint held
+        # rate limit: a slow command is still on its way after one tick
+        drv.arm(["right_s0"], [0.5], speed=0.1)  # 0.8 rad at 0.15 rad/s
+        drv.step()
+        mid = drv.q()["right_s0"]
+        assert -0.3 + 0.10 < mid < -0.3 + 0.20, mid
+        # velocity mode on the head: 0.5 rad/s for one tick
+        drv.arm(["head_pan"], [0.5], side="head", mode="velocity")
+        drv.step()
+        drv.arm(["head_pan"], [0.0], side="head", mode="velocity")
+        drv.step()
+        assert abs(drv.q()["head_pan"] - 0.5) < 0.05
+    assert stack.stop("sim_baxter") == 0
+
+
+def _pick(drv: Driver, ik: IK, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Open, go above ``name``, descend, close, lift 0.2 m; returns (start, lifted) positions."""
+    start = drv.obj(name)
+    drv.gripper("open")
+    move_to(drv, ik, start + [0, 0, 0.15], ticks=3)
+    move_to(drv, ik, start + [0, 0, 0.0], ticks=2, waypoints=2)
+    drv.gripper("close")
+    drv.step()
+    move_to(drv, ik, start + [0, 0, 0.20], ticks=2, waypoints=2)
+    return start, drv.obj(name)
+
+
+def test_grasp_green_holds_and_carries_small_slips(stack) -> None:
+    start_sim(stack, "ack_from=[test]", "cameras=false")
+    ik = IK()
+    with stack.bus("test") as bus:
+        drv = Driver(bus)
+        drv.first()
+        drv.step()
+        start, lifted = _pick(drv, ik, "green_block")
+        g = drv.grip["right"].get()
+        assert g.holding and g.force > 1.0, g
+        assert drv.truth.get().holding == {"right": "green_block"}
+        assert lifted[2] - start[2] > 0.15, (start, lifted)
+        assert np.linalg.norm(lifted[:2] - start[:2]) < 0.03
+        # put it back down and release
+        move_to(drv, ik, start + [0, 0, 0.005], ticks=2, waypoints=2)
+        drv.gripper("open")
+        drv.step()
+        assert not drv.grip["right"].get().holding
+        move_to(drv, ik, start + [0, 0, 0.15], ticks=1)
+        assert abs(drv.obj("green_block")[2] - start[2]) < 0.01
+        # the orange block (0.02 m) is narrower than the closed finger gap: it slips
+        start, lifted = _pick(drv, ik, "orange_block")
+        assert not drv.grip["right"].get().holding
+        assert lifted[2] - start[2] < 0.02, (start, lifted)
+        assert "right" not in drv.truth.get().holding
+        assert "grasped" in drv.kinds()
+    assert stack.stop("sim_baxter") == 0
