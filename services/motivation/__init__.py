@@ -1,0 +1,1 @@
+"""motivation: needs, drives, the drive-goal graph and goal selection (issue 6)."""

@@ -1,0 +1,286 @@
+"""One cognitive step of the motivation, without the bus: Percept -> MotivationState + events.
+
+Order of a step (tick k):
+
+1. env = percept scalars + internal scalars (novelty, novelty_best, prediction_error,
+   focus_class, focus_moved, objects_moved, tick); ``prev`` is the env of step k-1.
+2. every drive is evaluated and weighted (drives.py).
+3. activation is propagated down the graph, contexts and predicates are evaluated, the most
+   activated available goal is selected (graph.py).
+4. goals reached (rising edge of the predicate) and drives reduced become events.
+5. effectance: reaches of virtual goals are counted, consistent ones retired, a new
+   unpredicted effect creates a virtual goal (effectance.py).
+6. learning (learning.py). 5 and 6 change the graph for step k+1, never the state of step k.
+
+Nothing here reads a clock or an unseeded RNG: the same percepts (and prediction errors)
+give the same states.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import msgspec
+import numpy as np
+
+from motive.messages import (
+    DriveState,
+    GoalActivation,
+    MotivationEvent,
+    MotivationState,
+    Percept,
+)
+from motive.messages.ltm import DriveRef, Edge, Goal, LtmChange
+from services.motivation.config import MotivationConfig
+from services.motivation.drives import DriveSet
+from services.motivation.effectance import Effectance, ObjectMotion
+from services.motivation.graph import DriveGoalGraph, GraphError
+from services.motivation.learning import Learner
+from services.motivation.novelty import Novelty, NoveltyError
+from services.motivation.spec import DrivesSpec, spec_hash
+from services.motivation.store import GraphData, ops_for
+
+log = logging.getLogger("motivation")
+
+
+@dataclass
+class StepResult:
+    state: MotivationState
+    events: list[MotivationEvent]
+    writes: list[Any] = field(default_factory=list)  # LTM write ops
+    errors: list[str] = field(default_factory=list)
+
+
+class Motivation:
+    def __init__(self, cfg: MotivationConfig, spec: DrivesSpec, graph_data: GraphData) -> None:
+        self.cfg = cfg
+        for name, c in cfg.coefficients.items():
+            if name not in spec.drives:
+                raise ValueError(
+                    f"coefficients.{name}: no such drive; the drives are {list(spec.drives)}"
+                )
+            if c < 0:
+                raise ValueError(f"coefficients.{name}: must be >= 0, got {c}")
+            spec.drives[name] = msgspec.structs.replace(spec.drives[name], coefficient=c)
+        self.spec = spec
+        self.drives = DriveSet(spec)
+        self.graph = DriveGoalGraph(
+            list(spec.drives), cfg.decay, cfg.min_activation, cfg.min_evidence
+        )
+        self.errors = 0
+        self.rejected_items: list[str] = []
+        for g in graph_data.goals:
+            self._add_goal(g)
+        for e in graph_data.edges:
+            self._add_edge(e)
+        self.graph.ensure_compiled()
+        self.novelty = Novelty(cfg.novelty, cfg.seed)
+        self.effectance = Effectance(cfg.effectance)
+        self.effectance.adopt(graph_data.goals)
+        self.learner = Learner(cfg.learning, {n: d.kind for n, d in spec.drives.items()})
+        self.learner.adopt(graph_data.goals)
+        self.reset()
+
+    def drive_refs(self, source: str = "") -> list[DriveRef]:
+        return [
+            DriveRef(name=n, kind=d.kind, spec_hash=spec_hash(d), source=source, doc=d.doc)
+            for n, d in self.spec.drives.items()
+        ]
+
+    def reset(self) -> None:
+        """Forget the step state (a new run or a replay), keep the graph."""
+        self.drives = DriveSet(self.spec)
+        self.novelty = Novelty(self.cfg.novelty, self.cfg.seed)
+        self.motion = ObjectMotion()
+        self.prev_env: dict[str, Any] | None = None
+        self.prev_achieved: dict[str, bool] = {}
+        self.graph.prev_status = {}
+        self.graph._dirty = True
+        self.last_tick: int | None = None
+        self.selected_before = ""
+        self.learner.reset()
+        self.error_log: dict[str, int] = {}
+
+    # --- graph changes -------------------------------------------------------------------
+    def _add_goal(self, g: Goal) -> bool:
+        try:
+            return self.graph.add_goal(g)
+        except GraphError as exc:
+            self.rejected_items.append(str(exc))
+            log.error("goal rejected: %s", exc)
+            return False
+
+    def _add_edge(self, e: Edge) -> bool:
+        try:
+            return self.graph.add_edge(e)
+        except GraphError as exc:
+            self.rejected_items.append(str(exc))
+            log.error("edge rejected: %s", exc)
+            return False
+
+    def apply_change(self, ch: LtmChange) -> None:
+        """A change made in LTM by another writer."""
+        item = ch.item
+        if ch.kind == "goal" and isinstance(item, Goal) and ch.op == "put":
+            self._add_goal(item)
+            if item.origin == "virtual":
+                self.effectance.adopt([item])
+                if item.retired:
+                    self.effectance.active.pop(item.id, None)
+        elif ch.kind == "edge":
+            if ch.op == "put" and isinstance(item, Edge):
+                self._add_edge(item)
+            elif ch.op == "delete" and "->" in ch.id:
+                src, dst = ch.id.split("->", 1)
+                self.graph.remove_edge(src, dst)
+
+    # --- the step ------------------------------------------------------------------------
+    def _env(self, p: Percept) -> tuple[dict[str, Any], list[str]]:
+        errors: list[str] = []
+        env: dict[str, Any] = dict(p.scalars)
+        env.update(self.motion.step(p))
+        env["tick"] = float(p.tick)
+        env["prediction_error"] = self.effectance.error_at(p.tick)
+        try:
+            env["novelty"], env["novelty_best"] = self.novelty.step(env)
+        except NoveltyError as exc:
+            errors.append(str(exc))
+            prev = self.prev_env or {}
+            env["novelty"] = prev.get("novelty", 0.0)
+            env["novelty_best"] = prev.get("novelty_best", 0.0)
+        return env, errors
+
+    def step(self, p: Percept) -> StepResult:
+        if self.last_tick is not None and p.tick < self.last_tick and self.cfg.reset_on_rewind:
+            log.warning("percept tick went back from %d to %d: resetting", self.last_tick, p.tick)
+            self.reset()
+        env, errors = self._env(p)
+        prev = self.prev_env
+        tick = p.tick
+        # 2. drives
+        values = self.drives.step(env, prev)
+        weighted = {v.name: v.weighted for v in values}
+        errors += [v.error for v in values if v.error]
+        # 3. graph
+        if prev is None:
+            changed = None
+        else:
+            changed = {k for k, v in env.items() if k not in prev or prev[k] != v}
+            changed |= {k for k in prev if k not in env}
+        prev_status = self.graph.prev_status
+        statuses, sel = self.graph.step(weighted, env, prev, changed)
+        # 4. events: goals reached, drives reduced
+        events: list[MotivationEvent] = []
+        rising = [
+            s.id for s in statuses if s.achieved and prev_status.get(s.id) is not None
+            and not prev_status[s.id].achieved
+        ]
+        for gid in rising:
+            s = next(x for x in statuses if x.id == gid)
+            events.append(
+                MotivationEvent(
+                    tick=tick, kind="goal_achieved", goal_id=gid, drive=s.drive,
+                    detail={"pursued": float(gid == self.selected_before),
+                            "activation": round(prev_status[gid].activation, 6)},
+                )
+            )
+        reduced = [v.name for v in values if v.reduced]
+        for v in values:
+            if v.reduced:
+                mine = self.graph.drive_goals(v.name)
+                events.append(
+                    MotivationEvent(
+                        tick=tick, kind="drive_reduced", drive=v.name,
+                        detail={"raw": round(v.raw, 6),
+                                "goals": ",".join(g for g in rising if g in mine)},
+                    )
+                )
+        # 5. effectance: virtual goals
+        writes: list[Any] = []
+        err = env["prediction_error"]
+        for g in self.effectance.update(tick, set(rising), err):
+            self._add_goal(g)
+            writes += ops_for(goal=g)
+            events.append(
+                MotivationEvent(tick=tick, kind="virtual_goal_retired", goal_id=g.id,
+                                drive=self.cfg.effectance.drive,
+                                detail={"predicate": g.predicate, "error": round(err, 6)})
+            )
+        achieved_now = {s.id for s in statuses if s.achieved}
+        vg = self.effectance.detect(tick, env, prev, err, achieved_now)
+        if vg is not None and self.cfg.effectance.drive in self.spec.drives:
+            edge = Edge(src=self.cfg.effectance.drive, dst=vg.id, src_kind="drive",
+                        origin="learned", evidence=1)
+            if self._add_goal(vg) and self._add_edge(edge):
+                writes += ops_for(goal=vg, edge=edge)
+                events.append(
+                    MotivationEvent(tick=tick, kind="virtual_goal_created", goal_id=vg.id,
+                                    drive=edge.src,
+                                    detail={"predicate": vg.predicate, "error": round(err, 6)})
+                )
+        # 6. learning
+        for item in self.learner.step(
+            tick, self.graph, statuses, prev_status, rising, reduced, self.selected_before,
+            env, prev,
+        ):
+            if item.goal is not None and not self._add_goal(item.goal):
+                continue
+            if not self._add_edge(item.edge) and item.add_evidence == 0:
+                continue
+            writes += ops_for(item.goal, item.edge, item.add_evidence)
+            events.append(
+                MotivationEvent(tick=tick, kind=item.kind,
+                                goal_id=item.goal.id if item.goal else item.edge.dst,
+                                drive=item.edge.src if item.edge.src_kind == "drive" else "",
+                                detail=dict(item.detail))
+            )
+        # the state of this step
+        state = self._state(tick, values, statuses, sel, errors)
+        self.prev_env = env
+        self.last_tick = tick
+        self.selected_before = sel.goal
+        if errors:
+            self.errors += len(errors)
+            for e in errors:
+                n = self.error_log.get(e, 0)
+                self.error_log[e] = n + 1
+                if n == 0:
+                    log.warning("tick %d: %s", tick, e)
+        return StepResult(state, events, writes, errors)
+
+    def _state(self, tick: int, values: list[Any], statuses: list[Any], sel: Any,
+               errors: list[str]) -> MotivationState:
+        drives = [
+            DriveState(name=v.name, kind=v.kind, raw=v.raw, coefficient=v.coefficient,
+                       weighted=v.weighted, satiated=v.satiated)
+            for v in values
+        ]
+        act = np.fromiter((s.activation for s in statuses), dtype=np.float64, count=len(statuses))
+        order = self.graph.ranking(act).tolist()
+        k = self.cfg.max_reported_goals
+        picked = order[:k] if k > 0 else order
+        if sel.goal and k > 0 and all(statuses[i].id != sel.goal for i in picked):
+            picked.append(next(i for i in order if statuses[i].id == sel.goal))
+        goals = [
+            GoalActivation(
+                goal_id=statuses[i].id, activation=statuses[i].activation,
+                available=statuses[i].available, inhibited_reason=statuses[i].reason,
+                drive=statuses[i].drive,
+            )
+            for i in picked
+        ]
+        reason = sel.reason
+        if errors:
+            reason += "; errors: " + "; ".join(errors[:3])
+        return MotivationState(
+            tick=tick, drives=drives, goals=goals, selected_goal=sel.goal,
+            selected_drive=sel.drive, reason=reason,
+            achieved=sorted(s.id for s in statuses if s.achieved),
+        )
+
+
+def scalars_of(env: Mapping[str, Any]) -> dict[str, float]:
+    return {k: float(v) for k, v in env.items() if isinstance(v, int | float)}

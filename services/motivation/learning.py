@@ -1,0 +1,217 @@
+"""Learning the drive-goal graph: sub-goal edges and goals that reduce a drive.
+
+Two rules, applied after every step (what they produce is applied to the in-memory graph at
+once, so it counts from the next step, and written to LTM, so it survives a restart):
+
+1. Sub-goals (section 4.3.4). When goal B becomes available because its context came to
+   hold (context false at the previous step, true now, predicate not yet true), the most recent goal A achieved (rising edge of its predicate) in
+   the last ``subgoal_window`` steps is taken as what made B reachable. If A and B are not
+   already on one path of the graph, A becomes a sub-goal of B: the edge B -> A (``src`` the
+   parent B, ``dst`` the sub-goal A, origin ``learned``) - the dashed 'G3 -> G8' of Fig. 8:
+   asking a human (G3) made a piece graspable (G8), so G8 now passes its activation to G3.
+   If A is already linked to B the availability is explained and nothing is learned. When
+   several goals of one chain are unlocked at once (G7, G11, G9 and G8 share a context in
+   Fig. 8) only the deepest (G8) gets the edge: its ancestors reach A through it. Goals
+   that only serve ``exclude_drives`` (novelty's G1 is reached all the time by exploration)
+   are never taken as A, except virtual goals (stepping stones, section 3.3).
+2. Goals for a drive. When a drive of a kind in ``goal_drive_kinds`` is reduced while the
+   robot was not pursuing a goal of that drive and no goal of that drive was reached in the
+   last ``explain_window`` steps, the change of the percept that came with the reduction
+   becomes a new goal (origin ``discovered``) linked drive -> goal: each scalar of
+   ``goal_vars`` that changed gives ``name > m`` (it rose) or ``name < m`` (it fell), with m
+   the midpoint of its old and new value. A goal with the same predicate is reused (its edge
+   gets one more piece of evidence).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import msgspec
+
+from motive.messages.ltm import Edge, Goal
+from services.motivation.graph import DriveGoalGraph, GoalStatus
+
+
+class LearningConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    subgoals: bool = True  # rule 1
+    subgoal_window: int = 30  # steps between achieving A and B becoming available
+    exclude_drives: list[str] = msgspec.field(default_factory=lambda: ["novelty"])
+    goals: bool = True  # rule 2
+    goal_drive_kinds: list[str] = msgspec.field(default_factory=lambda: ["operational"])
+    explain_window: int = 3  # a goal of the drive reached this recently explains a reduction
+    # scalars a discovered goal may be made of (state-like ones, not speeds or distances)
+    goal_vars: list[str] = msgspec.field(
+        default_factory=lambda: [
+            "light", "human_present", "verifier_present", "collector_present", "thumbs_up",
+            "holding", "gripper_free", "piece_in_gripper", "assembled_in_gripper", "assembled",
+            "in_storage", "pieces_in_storage", "piece_in_assembly_area", "pieces_in_basket",
+            "basket_present", "bricks_on_table", "button_present",
+        ]
+    )
+    min_change: float = 0.05  # smaller changes of a goal var are noise
+    id_prefix: str = "L"  # ids of discovered goals: L1, L2, ...
+
+
+@dataclass
+class Learned:
+    kind: str  # edge_learned | goal_learned
+    edge: Edge
+    goal: Goal | None = None  # the new goal (goal_learned)
+    add_evidence: int = 0  # > 0: the edge existed, grow its evidence
+    detail: dict[str, str | float] = field(default_factory=dict)
+
+
+class Learner:
+    def __init__(self, cfg: LearningConfig, drive_kinds: Mapping[str, str]) -> None:
+        self.cfg = cfg
+        self.drive_kinds = dict(drive_kinds)
+        self.recent: deque[tuple[int, str]] = deque()  # (tick, goal) achievements, oldest first
+        self.next_id = 1
+
+    def adopt(self, goals: list[Goal]) -> None:
+        p = self.cfg.id_prefix
+        for g in goals:
+            if g.id.startswith(p) and g.id[len(p) :].isdigit():
+                self.next_id = max(self.next_id, int(g.id[len(p) :]) + 1)
+
+    def reset(self) -> None:
+        self.recent.clear()
+
+    def _serves_only_excluded(self, graph: DriveGoalGraph, gid: str) -> bool:
+        node = graph.goals.get(gid)
+        if node is None or node.goal.origin == "virtual":
+            return False
+        drives = {d for d in graph.drive_names if gid in graph.drive_goals(d)}
+        return bool(drives) and drives <= set(self.cfg.exclude_drives)
+
+    def step(
+        self,
+        tick: int,
+        graph: DriveGoalGraph,
+        statuses: list[GoalStatus],
+        prev_status: Mapping[str, GoalStatus],
+        achieved_rising: list[str],
+        reduced: list[str],
+        selected_before: str,
+        env: Mapping[str, Any],
+        prev: Mapping[str, Any] | None,
+    ) -> list[Learned]:
+        out: list[Learned] = []
+        w = self.cfg.subgoal_window
+        for gid in achieved_rising:
+            if not self._serves_only_excluded(graph, gid):
+                self.recent.append((tick, gid))
+        while self.recent and self.recent[0][0] < tick - max(w, self.cfg.explain_window):
+            self.recent.popleft()
+        if self.cfg.subgoals:
+            out += self._subgoals(tick, graph, statuses, prev_status)
+        if self.cfg.goals and prev is not None:
+            out += self._goals(tick, graph, reduced, selected_before, env, prev)
+        return out
+
+    def _subgoals(
+        self,
+        tick: int,
+        graph: DriveGoalGraph,
+        statuses: list[GoalStatus],
+        prev_status: Mapping[str, GoalStatus],
+    ) -> list[Learned]:
+        out: list[Learned] = []
+        recent = [(t, g) for t, g in self.recent if t >= tick - self.cfg.subgoal_window]
+        if not recent:
+            return out
+        # the most recent achievement; ties (same tick) by goal id
+        t_a = max(t for t, _ in recent)
+        # goals whose context has just come to hold (and that are not achieved yet)
+        unlocked = []
+        for s in statuses:
+            before = prev_status.get(s.id)
+            if before is None or before.context_ok or not s.available:
+                continue
+            unlocked.append(s.id)
+        # a goal whose own sub-goal was unlocked too is covered by it (activation reaches A
+        # through that sub-goal): learn for the deepest ones only, e.g. G8 rather than G7..G9
+        unlocked = [b for b in unlocked if not any(c != b and graph.reaches(b, c) for c in unlocked)]
+        for b in unlocked:
+            cands = sorted(g for t, g in recent if t == t_a and g != b)
+            if not cands:
+                continue
+            a = cands[0]
+            if a not in graph.goals or graph.linked(a, b):
+                continue  # explained by the graph as it is
+            edge = Edge(src=b, dst=a, src_kind="goal", origin="learned", evidence=1)
+            out.append(
+                Learned(
+                    "edge_learned",
+                    edge,
+                    detail={
+                        "src": b, "dst": a, "rule": "subgoal",
+                        "why": f"{a} reached at tick {t_a} made {b} available at tick {tick}",
+                    },
+                )
+            )
+        return out
+
+    def _goals(
+        self,
+        tick: int,
+        graph: DriveGoalGraph,
+        reduced: list[str],
+        selected_before: str,
+        env: Mapping[str, Any],
+        prev: Mapping[str, Any],
+    ) -> list[Learned]:
+        out: list[Learned] = []
+        for d in reduced:
+            if self.drive_kinds.get(d) not in self.cfg.goal_drive_kinds:
+                continue
+            mine = graph.drive_goals(d)
+            if selected_before in mine:
+                continue  # the robot was after this drive's goal: not exploration
+            since = tick - self.cfg.explain_window
+            if any(g in mine for t, g in self.recent if t >= since):
+                continue  # a known goal explains it
+            parts = []
+            for v in self.cfg.goal_vars:
+                if v not in env or v not in prev:
+                    continue
+                try:
+                    a, b = float(prev[v]), float(env[v])
+                except (TypeError, ValueError):
+                    continue
+                if abs(b - a) < self.cfg.min_change:
+                    continue
+                m = round((a + b) / 2.0, 6)
+                parts.append(f"{v} > {m:g}" if b > a else f"{v} < {m:g}")
+            if not parts:
+                continue
+            predicate = " and ".join(parts)
+            existing = next(
+                (n.goal for n in graph.goals.values() if n.goal.predicate == predicate), None
+            )
+            if existing is not None:
+                key = (d, existing.id)
+                edge = Edge(src=d, dst=existing.id, src_kind="drive", origin="learned", evidence=1)
+                if key in graph.edges:
+                    old = graph.edges[key]
+                    edge = msgspec.structs.replace(old, evidence=old.evidence + 1)
+                    out.append(Learned("edge_learned", edge, add_evidence=1,
+                                       detail={"src": d, "dst": existing.id, "rule": "evidence"}))
+                else:
+                    out.append(Learned("edge_learned", edge,
+                                       detail={"src": d, "dst": existing.id, "rule": "drive"}))
+                continue
+            gid = f"{self.cfg.id_prefix}{self.next_id}"
+            self.next_id += 1
+            goal = Goal(
+                id=gid, name=f"reduces_{d}_{gid}", predicate=predicate, origin="discovered",
+                created_tick=tick, doc=f"{d} was reduced at tick {tick} when {predicate}",
+            )
+            edge = Edge(src=d, dst=gid, src_kind="drive", origin="learned", evidence=1)
+            out.append(Learned("goal_learned", edge, goal=goal,
+                               detail={"drive": d, "predicate": predicate}))
+        return out

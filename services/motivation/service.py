@@ -1,0 +1,107 @@
+"""The motivation process: Percept in (in order), motivation/state and motivation/events out.
+
+Subscribes ``percept`` (a queue, processed in arrival order) and ``policies/world_model``
+(prediction errors for effectance), serves ``motivation/novelty`` (the executive scores its
+candidate actions' predicted states), loads the drive-goal graph from the LTM (or a memory
+file), and writes what it learns to the LTM. See core.py for one step.
+"""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+from typing import Any
+
+from motive import keys as K
+from motive.bus import QueryRejected, Received
+from motive.config import ConfigError
+from motive.messages import NoveltyReply, NoveltyRequest, WorldModelError
+from motive.service import Service
+from motive.stack import REPO
+from services.motivation.config import MotivationConfig
+from services.motivation.core import Motivation
+from services.motivation.novelty import NoveltyError
+from services.motivation.spec import load_drives
+from services.motivation.store import FileSource, LtmSource
+
+
+def resolve(path: str) -> Path:
+    """A config path: absolute, or relative to the working directory, else to the repo."""
+    p = Path(path)
+    if p.is_absolute() or p.exists():
+        return p
+    return REPO / p
+
+
+class MotivationService(Service[MotivationConfig]):
+    """Motivation: drives, the drive-goal graph, goal selection and learning."""
+
+    name = "motivation"
+    Config = MotivationConfig
+
+    def run(self, stop: threading.Event) -> None:
+        cfg = self.config
+        drives_path = resolve(cfg.drives)
+        try:
+            spec = load_drives(drives_path)
+        except ConfigError as exc:
+            raise RuntimeError(f"bad drives spec: {exc}") from None
+        if cfg.graph == "ltm":
+            self.source: Any = LtmSource(self.bus, self.name, cfg.ltm_wait, stop)
+        else:
+            self.source = FileSource(resolve(cfg.graph_file))
+        data = self.source.load()
+        self.core = Motivation(cfg, spec, data)
+        self.source.register_drives(self.core.drive_refs(str(cfg.drives)))
+        g = self.core.graph
+        self.log.info(
+            "drives %s; graph: %d goals, %d edges (%s)", list(spec.drives), len(g.goals),
+            len(g.edges), cfg.graph,
+        )
+        self.lock = threading.Lock()
+        self.bus.subscribe(K.WORLD_MODEL, self._on_world_model)
+        self.bus.queryable(K.MOTIVATION_NOVELTY, self._on_novelty)
+        inbox = self.bus.inbox(K.PERCEPT, cfg.inbox)
+        pub_state = self.bus.publisher(K.MOTIVATION_STATE)
+        pub_events = self.bus.publisher(K.MOTIVATION_EVENTS)
+        self.steps = 0
+        self.failed = 0
+        while not stop.is_set():
+            r = inbox.get(timeout=0.2)
+            if r is None:
+                continue
+            for ch in self.source.changes():
+                self.core.apply_change(ch)
+            try:
+                res = self.core.step(r.msg)
+            except Exception:  # a bad percept must not stop the service
+                self.failed += 1
+                self.log.exception("step failed on percept tick %d", r.msg.tick)
+                continue
+            pub_state.put(res.state)
+            for ev in res.events:
+                pub_events.put(ev)
+            if res.writes:
+                self.source.write(res.writes)
+            self.steps += 1
+        if inbox.dropped:
+            self.log.warning("%d percept(s) dropped: the inbox was full", inbox.dropped)
+
+    def _on_world_model(self, r: Received[WorldModelError]) -> None:
+        try:
+            self.core.effectance.on_error(r.msg)
+        except ValueError as exc:
+            self.log.warning("bad world model error on %s: %s", r.key, exc)
+
+    def _on_novelty(self, req: NoveltyRequest | None, key: str) -> NoveltyReply:
+        if req is None:
+            raise QueryRejected("bad_request", "a NoveltyRequest is needed")
+        try:
+            return NoveltyReply(novelty=self.core.novelty.score(req.variables, req.candidates))
+        except NoveltyError as exc:
+            raise QueryRejected("bad_request", str(exc)) from None
+
+    def close(self) -> None:
+        src = getattr(self, "source", None)
+        if src is not None:
+            src.close()
