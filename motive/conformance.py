@@ -91,6 +91,7 @@ class Options(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     still_drift: float = 0.01  # rad, "position held" (max - min over the window)
     lockstep_hold: float = 2.0  # s wall the ack is withheld in lockstep
     rate_tolerance: float = 0.2  # relative tolerance of the rates
+    max_loss: float = 0.5  # fraction of samples that may be lost ("latest" keys drop under load)
     time_tolerance: float = 1e-3  # s, |sim_time - tick * tick_period|
     ack_as: str = "policies"  # the acknowledger the robot side waits for in lockstep
 
@@ -527,10 +528,19 @@ def _check_keys(report: Report, lis: _Listener, bus: Bus, t0: float, t1: float, 
         with lis.lock:
             samples = list(log.samples)
             issues = dict(log.issues)
-        inside = [s for s in samples if t0 < s[1] <= t1 + 1e-9]
-        rate = len(inside) / span if span > 0 else 0.0
+        inside = sorted(s[1] for s in samples if t0 < s[1] <= t1 + 1e-9)
+        received = len(inside) / span if span > 0 else 0.0
         nominal = log.kd.rate_hz
-        rate_ok = span > 0 and abs(rate - nominal) <= opts.rate_tolerance * nominal + 1.0 / span
+        # the publication rate from the stamps (robust to dropped samples): 1 / median spacing
+        gaps = sorted(b - a for a, b in zip(inside, inside[1:], strict=False))
+        median = gaps[len(gaps) // 2] if gaps else 0.0
+        published = 1.0 / median if median > 0 else float("inf") if gaps else 0.0
+        rate_ok = (
+            span > 0
+            and abs(published - nominal) <= opts.rate_tolerance * nominal
+            and received >= (1.0 - opts.max_loss) * nominal - 1.0 / span
+            and received <= (1.0 + opts.rate_tolerance) * nominal + 1.0 / span
+        )
         period = report.tick_period
         tick_bad = sum(
             1 for tick, stamp in samples
@@ -539,8 +549,10 @@ def _check_keys(report: Report, lis: _Listener, bus: Bus, t0: float, t1: float, 
         stamps = [s[1] for s in samples]
         back = sum(b < a - 1e-9 for a, b in zip(stamps, stamps[1:], strict=False))
         ok = bool(samples) and rate_ok and not rejected and not issues and not tick_bad and not back
+        lost = max(0.0, 1.0 - received / nominal) if nominal else 0.0
         detail = (
-            f"{rate:.2f} Hz robot time (nominal {nominal:g}, {len(inside)} samples in {span:.1f} s); "
+            f"{published:.2f} Hz robot time by stamps (nominal {nominal:g}); received {received:.2f} Hz "
+            f"({len(inside)} samples in {span:.1f} s, {lost:.0%} lost); "
             f"{len(samples)} valid, {rejected} rejected"
         )
         if rejected and counters:

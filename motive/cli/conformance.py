@@ -41,7 +41,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="rad/s of the last command before silence (0: a position command)")
     p.add_argument("--lockstep-hold", type=float, default=d.lockstep_hold,
                    help="wall s the ack is withheld to see that lockstep waits")
-    p.add_argument("--rate-tolerance", type=float, default=d.rate_tolerance)
+    p.add_argument("--rate-tolerance", type=float, default=d.rate_tolerance,
+                   help="relative tolerance of the rates")
+    p.add_argument("--max-loss", type=float, default=d.max_loss,
+                   help="fraction of sensor samples that may be lost in transit")
     p.add_argument("--ack-as", default=d.ack_as, help="service name of the acks sent in lockstep")
     p.add_argument("--quiet", action="store_true", help="print the report only")
     add_bus_args(p)
@@ -61,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
                 "limb": args.limb, "joint": args.joint, "delta": args.delta,
                 "gripper_side": args.gripper_side, "watchdog_timeout": args.watchdog_timeout,
                 "watchdog_velocity": args.watchdog_velocity, "lockstep_hold": args.lockstep_hold,
-                "rate_tolerance": args.rate_tolerance, "ack_as": args.ack_as,
+                "rate_tolerance": args.rate_tolerance, "max_loss": args.max_loss, "ack_as": args.ack_as,
             },
             conformance.Options,
         )
