@@ -22,6 +22,10 @@ import zenoh
 
 from motive.keys import HEALTH, KeyDef, KeySpace, QoS
 from motive.messages import DecodeError, ErrorReply, Message, decode, encode
+from motive.messages.base import _decoder
+
+_PUT = zenoh.SampleKind.PUT
+_WILDCARDS = ("*", "$", "?", "#")
 
 M = TypeVar("M", bound=Message)
 log = logging.getLogger("motive.bus")
@@ -77,7 +81,7 @@ class KeyCounters:
     last_at: float = 0.0
 
 
-@dataclass
+@dataclass(slots=True)
 class Received(Generic[M]):
     """A decoded sample: the message, the concrete key and the local receive time."""
 
@@ -164,12 +168,17 @@ class TypedPublisher(Generic[M]):
 
     def __init__(self, bus: Bus, kd: KeyDef, key: str, pub: zenoh.Publisher) -> None:
         self._bus, self._kd, self.key, self._pub = bus, kd, key, pub
+        # hot path: bound methods and the counters looked up once (see docs/performance.md)
+        self._schema = kd.schema
+        self._counters = bus._count(key)
+        self._zput = pub.put
 
     def put(self, msg: M) -> None:
-        if self._kd.schema is not None and not isinstance(msg, self._kd.schema):
-            raise TypeError(f"'{self.key}' carries {self._kd.schema.SCHEMA}, not {type(msg).__name__}")
-        self._pub.put(encode(msg))
-        self._bus._count(self.key).published += 1
+        schema = self._schema
+        if schema is not None and type(msg) is not schema and not isinstance(msg, schema):
+            raise TypeError(f"'{self.key}' carries {schema.SCHEMA}, not {type(msg).__name__}")
+        self._zput(encode(msg))
+        self._counters.published += 1
 
     def matching(self) -> bool:
         """Whether a subscriber matching this key is known (Zenoh matching status)."""
@@ -294,16 +303,40 @@ class Bus:
     ) -> None:
         """Call ``callback`` (in a Zenoh thread) with every valid sample on ``kd``."""
         expr = self.key(kd, **params)
+        assert kd.schema is not None
+        schema = kd.schema
+        fast = _decoder(schema).decode  # the checks of motive.messages.decode, inlined
+        version = schema.VERSION
+        # a subscription without wildcards always sees one key: skip str(key_expr) per sample
+        fixed_key = None if any(c in expr for c in _WILDCARDS) else expr
+        fixed_counters = self._count(expr) if fixed_key else None
+        monotonic = time.monotonic
 
         def on_sample(sample: zenoh.Sample) -> None:
-            if sample.kind != zenoh.SampleKind.PUT:
+            if sample.kind != _PUT:
                 return
-            key = str(sample.key_expr)
-            msg = self._decode(kd, key, sample.payload.to_bytes())
-            if msg is None:
-                return
+            key = fixed_key or str(sample.key_expr)
+            c = fixed_counters or self._count(key)
+            now = monotonic()
+            if not c.first_at:
+                c.first_at = now
+            c.last_at = now
+            payload = sample.payload.to_bytes()
             try:
-                callback(Received(msg, key, time.monotonic()))
+                msg = fast(payload)
+                if msg.v > version:
+                    raise ValueError("newer version")
+            except (msgspec.DecodeError, ValueError):  # ValidationError is a DecodeError
+                try:
+                    decode(payload, schema, key)  # raises the DecodeError naming the field
+                except DecodeError as exc:
+                    c.rejected += 1
+                    c.last_error = str(exc)
+                    log.warning("rejected: %s", exc)
+                return
+            c.received += 1
+            try:
+                callback(Received(msg, key, now))
             except Exception:  # a bad callback must not kill the Zenoh thread
                 log.exception("callback for '%s' failed", key)
 
