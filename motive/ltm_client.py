@@ -126,6 +126,7 @@ class LtmClient:
         self._episodes: list[Episode] = []
         self._ep_first_at = 0.0
         self._followers: list[ChangeFollower] = []
+        self._drives: frozenset[str] = frozenset()
 
     # --- plumbing ---------------------------------------------------------------
     def _query(self, kd: K.KeyDef, req: Any, timeout: float | None = None) -> Any:
@@ -198,6 +199,12 @@ class LtmClient:
         )
         return self._query(K.LTM_WRITE, req)
 
+    def _drive_names(self, name: str) -> frozenset[str]:
+        """The drive names of the memory (cached; refreshed when ``name`` is not in the cache)."""
+        if name not in self._drives:
+            self._drives = frozenset(d.name for d in self.get_graph().drives)
+        return self._drives
+
     def put_drive(
         self, name: str, kind: str = "operational", spec_hash: str = "", source: str = ""
     ) -> LtmWriteReply:
@@ -245,11 +252,10 @@ class LtmClient:
     ) -> LtmWriteReply:
         """Insert or replace ``src -> dst``; ``add_evidence`` > 0 grows an existing edge's count.
 
-        ``src_kind`` defaults to ``goal`` when ``src`` is a goal id of the form ``G<n>``
-        and ``drive`` otherwise; pass it explicitly for other ids.
+        ``src_kind`` None: ``drive`` if ``src`` names a drive of the memory, else ``goal``.
         """
         if src_kind is None:
-            src_kind = "goal" if src[:1] == "G" and src[1:].isdigit() else "drive"
+            src_kind = "drive" if src in self._drive_names(src) else "goal"
         edge = Edge(
             src=src, dst=dst, src_kind=src_kind, origin=origin, evidence=evidence, weight=weight
         )

@@ -129,3 +129,13 @@ def test_serves_several_robots(stack: Stack, tmp_path: Path) -> None:
         assert "G30" not in {g.id for g in l1.list_goals()}
         assert l1.stats().robot == stack.robot and l2.stats().robot == "r2"
     assert (tmp_path / "r2.sqlite").exists() and (tmp_path / f"{stack.robot}.sqlite").exists()
+
+
+def test_large_model_blob_roundtrip(stack: Stack, tmp_path: Path) -> None:
+    _start(stack, tmp_path, "--set", "max_blob_bytes=8388608")
+    blob = bytes(range(256)) * (6 * 1024 * 1024 // 256)  # 6 MiB
+    with stack.bus("policies") as bus:
+        ltm = LtmClient(bus, retries=1, timeout=30)
+        ltm.put_model(Model(id="wm_big", kind="world", weights=blob, weights_format="raw"))
+        m = ltm.get_model("wm_big")
+        assert m.weights == blob and m.blob_size == len(blob) and m.version == 1
