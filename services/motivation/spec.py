@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import hashlib
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import msgspec
 
@@ -199,15 +199,33 @@ def validate(spec: DrivesSpec, source: str) -> DrivesSpec:
     return spec
 
 
+def _convert(data: Any, source: str) -> DrivesSpec:
+    """Validate drive by drive, so that errors name the drive: ``$.drives.task.function.a``."""
+    if not isinstance(data, dict):
+        raise cfgmod.ConfigError(source, "$", "the top level must be a mapping")
+    raw = data.get("drives")
+    if not isinstance(raw, dict):
+        raise cfgmod.ConfigError(source, "$.drives", "must be a mapping: drive name -> drive")
+    drives: dict[str, DriveSpec] = {}
+    for name, d in raw.items():
+        try:
+            drives[str(name)] = msgspec.convert(d, DriveSpec, strict=False)
+        except msgspec.ValidationError as exc:
+            text, _, loc = str(exc).partition(" - at `")
+            field = f"$.drives.{name}" + (loc.rstrip("`")[1:] if loc else "")
+            raise cfgmod.ConfigError(source, field, text) from None
+    top = cfgmod.convert({**data, "drives": {}}, DrivesSpec, source)
+    return msgspec.structs.replace(top, drives=drives)
+
+
 def load_drives(path: str | Path) -> DrivesSpec:
     """Read, validate and check a drives file; raises ConfigError naming the file and field."""
     source = str(path)
-    spec = cfgmod.convert(cfgmod.read_file(path), DrivesSpec, source)
-    return validate(spec, source)
+    return validate(_convert(cfgmod.read_file(path), source), source)
 
 
 def parse_drives(data: dict, source: str = "<drives>") -> DrivesSpec:
-    return validate(cfgmod.convert(data, DrivesSpec, source), source)
+    return validate(_convert(data, source), source)
 
 
 def spec_hash(spec: DriveSpec) -> str:

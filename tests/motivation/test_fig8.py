@@ -1,0 +1,195 @@
+"""The Fig. 8 drive-goal graph (experiments/operational/ltm.yaml) with the contexts of
+PAPER-NOTES, the operational drives, learning of sub-goals and goals, virtual goals."""
+
+import msgspec
+import pytest
+
+from motive.messages import PerceivedObject, Percept, WorldModelError
+from motive.messages.ltm import ContextCondition
+from tests.motivation.helpers import BASE, Runner, fig8_data, motivation
+
+
+def by_id(state):
+    return {g.goal_id: g for g in state.goals}
+
+
+def test_start_task_drive_only_and_no_human_goal_available():
+    r = Runner(motivation())
+    s = r.step().state
+    drives = {d.name: d for d in s.drives}
+    assert drives["task"].weighted == pytest.approx(0.85)
+    assert drives["human"].raw == 0.0 and drives["energy"].raw == pytest.approx(0.0, abs=1e-6)
+    g = by_id(s)
+    assert not g["G5"].available and g["G5"].inhibited_reason == "no human is present"
+    assert not g["G6"].available and g["G6"].inhibited_reason == "no human is present"
+    assert s.selected_goal == "G7" and s.selected_drive == "task"
+    assert g["G11"].activation == pytest.approx(0.85 * 0.95)  # decay per sub-goal edge
+    assert g["G10"].activation == pytest.approx(0.85 * 0.95**4)
+
+
+def test_low_light_energy_selects_the_switch_then_asks_a_human_once_the_button_is_gone():
+    r = Runner(motivation())
+    r.steps(3)
+    s = r.step(light=0.05).state
+    assert s.selected_goal == "G4" and s.selected_drive == "energy"
+    s = r.step(button_present=0.0, light=0.0).state
+    g = by_id(s)
+    assert not g["G4"].available and g["G4"].inhibited_reason == "the button has been removed"
+    assert s.selected_goal == "G3" and s.selected_drive == "energy"
+    assert "G4" in s.reason and "button" in s.reason
+
+
+def test_operators_are_told_apart_by_context():
+    r = Runner(motivation())
+    r.steps(2)
+    s = r.step(human_present=1.0, verifier_present=1.0).state
+    g = by_id(s)
+    assert s.selected_goal == "G6" and s.selected_drive == "human"
+    assert not g["G5"].available and "verification operator" in g["G5"].inhibited_reason
+    s = r.step(verifier_present=0.0, collector_present=1.0).state
+    g = by_id(s)
+    assert s.selected_goal == "G5"
+    assert not g["G6"].available and "collection operator" in g["G6"].inhibited_reason
+    # the thumbs-up satisfies the human drive: back to the task
+    res = r.step(thumbs_up=1.0)
+    assert res.state.selected_goal == "G7"
+    assert any(e.kind == "drive_reduced" and e.drive == "human" for e in res.events)
+
+
+def test_no_bricks_and_empty_gripper_leaves_the_task_without_goals_and_novelty_leads():
+    r = Runner(motivation())
+    r.steps(3)
+    s = r.steps(3, bricks_on_table=0.0)[-1].state
+    g = by_id(s)
+    for gid in ("G7", "G8", "G9", "G11"):
+        assert not g[gid].available
+        assert g[gid].inhibited_reason == "no brick on the table and the gripper is empty"
+    assert s.selected_goal == "G1" and s.selected_drive == "novelty"
+    assert "strongest" not in s.reason  # a goal was selected
+    assert max(s.drives, key=lambda d: d.weighted).name == "task"
+
+
+def test_learning_asking_a_human_becomes_a_sub_goal_of_piece_in_gripper():
+    r = Runner(motivation())
+    r.steps(3)
+    r.steps(4, bricks_on_table=0.0)  # bricks run out: novelty explores
+    arrive = r.step(human_present=1.0)  # ask_nicely brought an operator (G3 reached)
+    assert any(e.kind == "goal_achieved" and e.goal_id == "G3" for e in arrive.events)
+    refill = r.step(bricks_on_table=4.0)  # the operator puts new bricks on the table
+    learned = [e for e in arrive.events + refill.events if e.kind == "edge_learned"]
+    assert any(e.detail["src"] == "G8" and e.detail["dst"] == "G3" for e in learned), learned
+    assert not any(e.detail["src"] in ("G7", "G9", "G11") for e in learned)  # only the deepest
+    assert ("G8", "G3") in r.m.graph.edges
+    assert r.m.graph.edges[("G8", "G3")].origin == "learned"
+    writes = [op for op in refill.writes]
+    assert any(getattr(op, "edge", None) is not None and op.edge.src == "G8" for op in writes)
+    # the same situation again: now G3 is reachable for the task drive and beats novelty
+    r.step(human_present=0.0)
+    s = r.steps(3, bricks_on_table=0.0)[-1].state
+    g = by_id(s)
+    assert g["G3"].drive == "task"
+    assert g["G3"].activation == pytest.approx(0.85 * 0.95**4)
+    assert s.selected_goal == "G3" and s.selected_drive == "task"
+    assert "G8 > G3" in s.reason
+
+
+def test_reachability_contexts_walk_the_chain_to_the_next_reachable_step():
+    """With a reachability precondition on each goal of the chain, the most activated
+    available goal is always the next step towards G7."""
+    extra = {
+        "G7": ("assembled_in_gripper > 0.5", "no assembled piece in the gripper"),
+        "G11": ("assembled > 0.5 and gripper_free > 0.5", "no assembled piece to pick up"),
+        "G9": ("piece_in_gripper > 0.5", "no brick in the gripper"),
+        "G8": ("gripper_free > 0.5", "the gripper is not free"),
+        "G10": ("holding > 0.5", "the gripper holds nothing"),
+    }
+    data = fig8_data()
+    data.goals = [
+        msgspec.structs.replace(
+            g, contexts=[*g.contexts, ContextCondition(expr=extra[g.id][0], reason=extra[g.id][1])]
+        ) if g.id in extra else g
+        for g in data.goals
+    ]
+    m = motivation(data)
+    r = Runner(m)
+    assert r.step().state.selected_goal == "G8"  # grasp a brick
+    s = r.step(holding=1.0, gripper_free=0.0, piece_in_gripper=1.0).state
+    assert s.selected_goal == "G9"  # put it in the assembly area
+    assert "G7" in s.reason and "G11" in s.reason
+    s = r.step(holding=0.0, gripper_free=1.0, piece_in_gripper=0.0, assembled=1.0).state
+    assert s.selected_goal == "G11"  # pick the assembled piece up
+    s = r.step(holding=1.0, gripper_free=0.0, assembled=0.0, assembled_in_gripper=1.0).state
+    assert s.selected_goal == "G7"  # store it
+    s = r.step(holding=1.0, gripper_free=0.0, assembled_in_gripper=0.0).state
+    assert s.selected_goal == "G10"  # holding something useless: free the gripper
+
+
+def test_a_drive_reduced_during_exploration_creates_a_goal_for_it():
+    data = fig8_data()
+    data.edges = [e for e in data.edges if e.src == "novelty"]  # only novelty -> G1
+    data.goals = [g for g in data.goals if g.id == "G1"]
+    r = Runner(motivation(data))
+    r.steps(3)
+    dark = r.steps(3, light=0.0)[-1].state
+    assert dark.selected_goal == "G1"  # the energy drive has no goal yet
+    res = r.step(light=1.0)  # the light came back while exploring
+    ev = [e for e in res.events if e.kind == "goal_learned"]
+    assert len(ev) == 1 and ev[0].drive == "energy"
+    gid = ev[0].goal_id
+    goal = r.m.graph.goals[gid].goal
+    assert goal.origin == "discovered" and goal.predicate == "light > 0.5"
+    assert ("energy", gid) in r.m.graph.edges
+    s = r.steps(2, light=0.0)[-1].state
+    assert s.selected_goal == gid and s.selected_drive == "energy"
+
+
+def test_coefficient_override_changes_the_order():
+    m = motivation(coefficients={"task": 0.99})
+    r = Runner(m)
+    r.steps(2)
+    s = r.step(human_present=1.0, verifier_present=1.0).state
+    assert s.selected_goal == "G7"  # c_task > c_human: the operator is ignored (Fig. 9 a)
+    with pytest.raises(ValueError, match="coefficients.tsk"):
+        motivation(coefficients={"tsk": 1.0})
+
+
+def _obj_percept(tick, x, speed, dist, err_scalars=None):
+    sc = dict(BASE, focus_distance=dist, gripper_speed=speed, operating_time=float(tick))
+    sc.update(err_scalars or {})
+    obj = PerceivedObject(track_id=7, cls="orange_brick", position=[x, 0.0, 0.8],
+                          size=[0.05, 0.05, 0.05], distance={"right": dist}, angle={"right": 0.0},
+                          pixels=200)
+    return Percept(tick=tick, stamp=float(tick), scalars=sc, objects=[obj], humans=[], focus=7)
+
+
+def test_virtual_goal_created_on_an_unpredicted_push_and_retired_once_mastered():
+    m = motivation(effectance={"retire_reaches": 3, "retire_window": 30})
+    m.step(_obj_percept(0, 0.50, 0.0, 0.3))
+    m.effectance.on_error(WorldModelError(tick=1, model_id="wm", error=0.9, variables=[],
+                                          predicted=[], actual=[]))
+    res = m.step(_obj_percept(1, 0.55, 0.05, 0.01))  # the brick moved under the gripper
+    created = [e for e in res.events if e.kind == "virtual_goal_created"]
+    assert len(created) == 1
+    vid = created[0].goal_id
+    vg = m.graph.goals[vid].goal
+    assert vg.origin == "virtual"
+    assert "focus_class == 'orange_brick'" in vg.predicate and "focus_distance < 0.05" in vg.predicate
+    assert ("effectance", vid) in m.graph.edges
+    # while the effect is unpredicted, the virtual goal leads (effectance 1.0 > task 0.85)
+    s = m.step(_obj_percept(2, 0.55, 0.0, 0.3)).state
+    assert s.selected_goal == vid and s.selected_drive == "effectance"
+    # the robot learns to push it: reached 3 times with a low prediction error -> retired
+    tick = 3
+    retired = []
+    for _ in range(3):
+        m.effectance.on_error(WorldModelError(tick=tick, model_id="wm", error=0.02, variables=[],
+                                              predicted=[], actual=[]))
+        res = m.step(_obj_percept(tick, 0.55, 0.05, 0.01))
+        retired += [e for e in res.events if e.kind == "virtual_goal_retired"]
+        tick += 1
+        m.step(_obj_percept(tick, 0.55, 0.0, 0.3))
+        tick += 1
+    assert [e.goal_id for e in retired] == [vid]
+    assert m.graph.goals[vid].goal.retired
+    s = m.step(_obj_percept(tick, 0.55, 0.0, 0.3)).state
+    assert vid not in by_id(s)
