@@ -117,6 +117,12 @@ def test_changes_survive_restart_and_catch_up(stack: Stack, tmp_path: Path) -> N
         changes = ltm.changes_since(first)
         assert [c.id for c in changes] == ["G20", "G21"] and changes[1].seq == first + 2
         assert len(ltm.get_graph().goals) == 13
+        # a write retried with the same request id (its reply was lost) is applied once
+        op = [PutEdge(edge=Edge(src="G20", dst="G21", src_kind="goal", origin="learned"), add_evidence=1)]
+        r1 = ltm.write(op, request_id="retry-1")
+        r2 = ltm.write(op, request_id="retry-1")
+        assert (r1.duplicate, r2.duplicate, r1.seqs) == (False, True, r2.seqs)
+        assert [e.evidence for e in ltm.get_goal("G20").edges_out] == [1]
 
 
 def test_serves_several_robots(stack: Stack, tmp_path: Path) -> None:
