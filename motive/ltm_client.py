@@ -379,10 +379,14 @@ class ChangeFollower:
         self._lock = threading.RLock()  # one delivery at a time, in seq order
         self.delivered = 0
         self.filled = 0  # changes fetched from ltm/changes/since rather than the feed
-        client.bus.subscribe(K.LTM_CHANGES, lambda r: self._q.put(r.msg))
+        client.bus.subscribe(K.LTM_CHANGES, self._on_sample)
         self.last_seq = client.last_seq() if since is None else since
         self._thread = threading.Thread(target=self._run, name="ltm-follower", daemon=True)
         self._thread.start()
+
+    def _on_sample(self, r: Any) -> None:
+        if not self._stop.is_set():  # after close, samples are dropped
+            self._q.put(r.msg)
 
     def _deliver(self, ch: LtmChange) -> None:
         with self._lock:
