@@ -36,7 +36,9 @@ def _palette() -> dict[str, ColourClass]:
         "orange_brick": ColourClass(
             rgb=[240, 130, 20], s_min=200, graspable=True, max_height=0.5, max_area=0.012
         ),
-        "button": ColourClass(rgb=[230, 220, 40], s_min=150, max_height=0.15, max_area=0.02),
+        "button": ColourClass(
+            rgb=[230, 220, 40], hue_tol=6, s_min=150, max_height=0.15, max_area=0.02
+        ),
         "box": ColourClass(rgb=[120, 60, 160], s_min=110, s_max=200, max_height=0.5, max_area=0.05),
         "storage_area": ColourClass(
             rgb=[200, 30, 30], s_min=160, flat=True, max_height=0.012, min_pixels=40, min_area=0.002,
@@ -93,8 +95,9 @@ class LightConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     # Piecewise-linear map from measured brightness (median V of background pixels, 0..255)
     # to the light level [0, 1]; fitted by `python bench/calibrate_light.py`. Default: the
     # simulator's renderer (TinyRenderer, ambient 0.04..0.75, diffuse 0.02..0.45 over the
-    # level, grey table (190, 190, 185)), where brightness = 18 + 208 * level.
-    brightness: list[float] = msgspec.field(default_factory=lambda: [18.0, 226.0])
+    # level, grey table (190, 190, 185)), measured by bench/calibrate_light.py: linear,
+    # brightness = 18.3 + 212.7 * level.
+    brightness: list[float] = msgspec.field(default_factory=lambda: [18.34, 231.0])
     level: list[float] = msgspec.field(default_factory=lambda: [0.0, 1.0])
     source: str = "background"  # background: low-saturation pixels; image: whole-image mean
 

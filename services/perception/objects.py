@@ -28,8 +28,6 @@ import numpy as np
 
 from services.perception.config import ColourClass, ObjectsConfig
 
-BACKGROUND = 255
-
 
 def _quat_matrix(q: list[float]) -> np.ndarray:
     x, y, z, w = q
@@ -113,39 +111,44 @@ class Blob:
     extra: dict = field(default_factory=dict)
 
 
+def _kth(a: np.ndarray, q: float) -> float:
+    """The q-quantile (0..1) of a 1-D array by partition (cheaper than np.percentile)."""
+    k = min(len(a) - 1, max(0, int(q * (len(a) - 1) + 0.5)))
+    return float(np.partition(a, k)[k])
+
+
 class Segmenter:
-    """Per-pixel class labels from HSV windows, through one (hue, saturation) lookup table."""
+    """One binary mask per palette class from its HSV window (``cv2.inRange``, vectorized)."""
 
     def __init__(self, cfg: ObjectsConfig) -> None:
         self.cfg = cfg
         self.names: list[str] = list(cfg.classes)
-        if len(self.names) > 250:
-            raise ValueError("too many colour classes")
-        lut = np.zeros((180, 256), dtype=np.uint8)
-        vmin = np.zeros(256, dtype=np.uint8)
-        hue = np.arange(180)
-        sat = np.arange(256)
-        # background: low saturation (grey table); classes may override it where they overlap
-        lut[:, : cfg.table_s_max] = BACKGROUND
-        vmin[BACKGROUND] = 20
-        for i, name in enumerate(self.names, start=1):
+        self.ranges: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+        for name in self.names:
             c: ColourClass = cfg.classes[name]
             h0, _ = rgb_hue_sat(c.rgb)
-            dh = np.abs(((hue - h0 + 90) % 180) - 90)
-            hm = dh <= c.hue_tol
-            sm = (sat >= c.s_min) & (sat <= c.s_max)
-            lut[np.ix_(hm, sm)] = i
-            vmin[i] = c.v_min
-        self.lut = lut
-        self.vmin = vmin
+            lo_h, hi_h = h0 - c.hue_tol, h0 + c.hue_tol
+            spans = [(lo_h, hi_h)]
+            if lo_h < 0:  # red wraps around hue 0
+                spans = [(0, hi_h), (180 + lo_h, 179)]
+            elif hi_h > 179:
+                spans = [(lo_h, 179), (0, hi_h - 180)]
+            self.ranges[name] = [
+                (np.array([a, c.s_min, c.v_min], np.uint8), np.array([b, c.s_max, 255], np.uint8))
+                for a, b in spans
+            ]
+        self.bg_range = (np.array([0, 0, 20], np.uint8), np.array([179, cfg.table_s_max - 1, 255], np.uint8))
 
-    def labels(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(labels, value) for an (H, W, 3) uint8 RGB image."""
+    def masks(self, rgb: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+        """(class -> uint8 mask 0/255, background mask, HSV value channel)."""
         hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
-        h, s, v = hsv[:, :, 0], hsv[:, :, 1], hsv[:, :, 2]
-        lab = self.lut[h, s]
-        lab[v < self.vmin[lab]] = 0
-        return lab, v
+        out = {}
+        for name, spans in self.ranges.items():
+            m = cv2.inRange(hsv, *spans[0])
+            for lo, hi in spans[1:]:
+                m |= cv2.inRange(hsv, lo, hi)
+            out[name] = m
+        return out, cv2.inRange(hsv, *self.bg_range), hsv[:, :, 2]
 
 
 class ObjectDetector:
@@ -159,114 +162,115 @@ class ObjectDetector:
             cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (cfg.open_kernel, cfg.open_kernel))
             if cfg.open_kernel > 1 else None
         )
-        flat_ids = [
-            i for i, n in enumerate(self.seg.names, 1)
-            if cfg.classes[n].flat or n == "basket"
-        ]
-        # labels that count as a support surface around a blob
-        self._support = np.zeros(256, dtype=bool)
-        self._support[[BACKGROUND, *flat_ids]] = True
+        # classes whose pixels count as a support surface around a blob (with the table)
+        self._support_classes = [n for n, c in cfg.classes.items() if c.flat or n == "basket"]
 
     def detect(
         self, rgb: np.ndarray, depth: np.ndarray, cam: CameraModel
     ) -> tuple[list[Blob], dict[str, float]]:
         """Blobs and frame statistics (``table_z``, ``background_v``, ``mean_v``)."""
         cfg = self.cfg
-        lab, val = self.seg.labels(rgb)
-        pts = cam.points(depth)
-        z = pts[:, :, 2]
-        valid = np.isfinite(z) & (depth > 0)
-        bg = (lab == BACKGROUND) & valid
-        stats = {"mean_v": float(val.mean())}
-        if bg.any():
-            # the table: background pixels at the dominant height (not the floor, not walls)
-            bz = z[bg]
-            z0 = float(np.median(bz[np.abs(bz - cfg.table_z) < 0.1])) if (
-                np.abs(bz - cfg.table_z) < 0.1
-            ).any() else float(np.median(bz))
-            bg &= np.abs(z - z0) < 0.03
+        masks, bg, val = self.seg.masks(rgb)
+        t = cam.t.astype(np.float32)
+        z = cam.rays[:, :, 2] * depth + t[2]  # base-frame height of every pixel
+        valid = (depth > 0) & np.isfinite(depth)
+        # frame statistics on a 1/16 subsample (the medians of 77k pixels cost a millisecond)
+        zs_, bs_, vs_ = z[::4, ::4], (bg[::4, ::4] > 0) & valid[::4, ::4], val[::4, ::4]
+        stats = {"mean_v": float(vs_.mean())}
+        bz = zs_[bs_]
+        near = bz[np.abs(bz - cfg.table_z) < 0.1]
+        if near.size:  # the table: background at the expected height (not the floor, not walls)
+            z0 = float(np.median(near))
+            on = bs_ & (np.abs(zs_ - z0) < 0.03)
             stats["table_z"] = z0
-            stats["background_v"] = float(np.median(val[bg])) if bg.any() else stats["mean_v"]
+            stats["background_v"] = float(np.median(vs_[on])) if on.any() else stats["mean_v"]
         else:
             stats["table_z"] = cfg.table_z
             stats["background_v"] = stats["mean_v"]
         table_z = stats["table_z"]
-        support_mask = self._support[lab] & valid
+        support = bg.copy()
+        for n in self._support_classes:
+            support |= masks[n]
+        support = (support > 0) & valid
         blobs: list[Blob] = []
-        H, W = lab.shape
-        for i, name in enumerate(self.seg.names, start=1):
+        H, W = depth.shape
+        for name in self.seg.names:
             c = cfg.classes[name]
-            own = lab == i
-            if c.flat:  # a flat area lies on the table: red/blue robot parts above it are not it
-                own &= np.abs(z - table_z) <= c.max_height + cfg.height_tol
-            mask = own.view(np.uint8)
-            if int(mask.sum()) < c.min_pixels:
+            own = masks[name]
+            if cv2.countNonZero(own) < c.min_pixels:
                 continue
+            # work in the bounding box of the class's pixels only
+            bx, by, bw, bh = cv2.boundingRect(own)
+            own = own[by : by + bh, bx : bx + bw]
+            if c.flat:  # a flat area lies on the table: red/blue robot parts above it are not it
+                zr = z[by : by + bh, bx : bx + bw]
+                own = own & ((np.abs(zr - table_z) <= c.max_height + cfg.height_tol).view(np.uint8) * 255)
+                if cv2.countNonZero(own) < c.min_pixels:
+                    continue
             region = name == "basket" or c.flat
+            mask = own
             if region:
-                mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, self._close)
+                mask = cv2.morphologyEx(own, cv2.MORPH_CLOSE, self._close)
             elif self._open is not None:
-                mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self._open)
-            n, cc, st, cen = cv2.connectedComponentsWithStats(mask, connectivity=8)
-            if c.single and n > 2:
-                keep = np.zeros(n, dtype=np.int32)
-                big = np.nonzero(st[1:, cv2.CC_STAT_AREA] >= c.min_pixels)[0] + 1
-                if len(big) > 1:
-                    keep[big] = 1
-                    cc = keep[cc]
-                    ys, xs = np.nonzero(cc)
-                    x0, y0 = int(xs.min()), int(ys.min())
-                    st = np.array([[0, 0, 0, 0, 0], [x0, y0, int(xs.max()) - x0 + 1,
-                                                     int(ys.max()) - y0 + 1, len(xs)]])
-                    cen = np.array([[0.0, 0.0], [xs.mean(), ys.mean()]])
-                    n = 2
-            for k in range(1, n):
-                x, y, w, h, area_px = (int(v) for v in st[k])
-                if area_px < c.min_pixels:
+                mask = cv2.morphologyEx(own, cv2.MORPH_OPEN, self._open)
+            n, cc = cv2.connectedComponents(mask, connectivity=8)
+            if n < 2:
+                continue
+            ys, xs = np.nonzero(own if region else mask)
+            lab = cc[ys, xs]
+            ys += by
+            xs += bx
+            keep = valid[ys, xs]
+            ys, xs, lab = ys[keep], xs[keep], lab[keep]
+            if c.single:
+                lab = np.ones_like(lab)  # one instance: every component is part of it
+            order = np.argsort(lab, kind="stable")
+            ys, xs, lab = ys[order], xs[order], lab[order]
+            cuts = np.flatnonzero(np.diff(lab)) + 1
+            starts = np.concatenate([[0], cuts])
+            ends = np.concatenate([cuts, [len(lab)]])
+            for a, b in zip(starts, ends, strict=True):
+                npx = int(b - a)
+                if npx < c.min_pixels:
                     continue
-                sub = cc[y : y + h, x : x + w] == k
-                if region:  # closing may cover pixels of other classes: use the class's own
-                    sub &= own[y : y + h, x : x + w]
-                sub &= valid[y : y + h, x : x + w]
-                if not sub.any():
-                    continue
-                P = pts[y : y + h, x : x + w][sub]
-                zs = P[:, 2]
-                top = float(np.percentile(zs, 90))
-                band = P[zs >= top - cfg.top_band]
+                py, px = ys[a:b], xs[a:b]
+                d = depth[py, px]
+                P = cam.rays[py, px] * d[:, None] + t
+                pz = P[:, 2]
+                top = _kth(pz, 0.9)
+                sel = pz >= top - cfg.top_band
+                band = P[sel]
                 pos = band.mean(axis=0).astype(np.float64)
+                lo, hi = band[:, :2].min(axis=0), band[:, :2].max(axis=0)
                 if region:  # occluded in places: the centre of its extent, not of what shows
-                    lo, hi = band[:, :2].min(axis=0), band[:, :2].max(axis=0)
                     pos[:2] = (lo + hi) / 2
-                # support: background / area pixels in a ring around the blob
-                m = cfg.ground_margin
-                y0, y1, x0, x1 = max(0, y - m), min(H, y + h + m), max(0, x - m), min(W, x + w + m)
-                ring = support_mask[y0:y1, x0:x1].copy()
-                ring[y - y0 : y - y0 + h, x - x0 : x - x0 + w] &= ~sub
+                x0, x1, y0, y1 = int(px.min()), int(px.max()) + 1, int(py.min()), int(py.max()) + 1
                 if region:
-                    support = table_z
-                else:
-                    rz = z[y0:y1, x0:x1][ring]
-                    support = float(np.median(rz)) if rz.size >= 4 else table_z
-                height = max(0.0, top - support)
-                rng = float(np.median(depth[y : y + h, x : x + w][sub]))
-                area = int(sub.sum()) * (rng * rng) / (cam.fx * cam.fy)
+                    sup = table_z
+                else:  # support: table / area pixels in a ring around the blob
+                    m = cfg.ground_margin
+                    Y0, Y1, X0, X1 = max(0, y0 - m), min(H, y1 + m), max(0, x0 - m), min(W, x1 + m)
+                    ring = support[Y0:Y1, X0:X1]
+                    rz = z[Y0:Y1, X0:X1][ring]
+                    sup = _kth(rz, 0.5) if rz.size >= 4 else table_z
+                height = max(0.0, top - sup)
+                rng = _kth(d, 0.5)
+                area = npx * (rng * rng) / (cam.fx * cam.fy)
                 if not (c.min_area <= area <= c.max_area):
                     continue
                 if height > c.max_height + (cfg.height_tol if c.flat else 0.0):
                     continue
-                ext = band[:, :2].max(axis=0) - band[:, :2].min(axis=0) if len(band) > 1 else np.zeros(2)
                 px_m = rng / cam.fx  # one pixel on the top face
+                ext = hi - lo
                 size = np.array([ext[0] + px_m, ext[1] + px_m, 0.0 if c.flat else height])
                 hull = None
                 if region:
-                    ys, xs = np.nonzero(cc[y : y + h, x : x + w] == k)
-                    hull = cv2.convexHull(np.stack([xs + x, ys + y], axis=1).astype(np.int32))
+                    hull = cv2.convexHull(np.stack([px, py], axis=1).astype(np.int32))
                 blobs.append(
                     Blob(
-                        cls=name, pixels=int(area_px), centroid_px=(float(cen[k][0]), float(cen[k][1])),
-                        bbox=(x, y, w, h), position=pos, size=size, top=top, support=support,
-                        height=height, area=area, hull=hull,
+                        cls=name, pixels=npx, centroid_px=(float(px.mean()), float(py.mean())),
+                        bbox=(x0, y0, x1 - x0, y1 - y0), position=pos, size=size, top=top,
+                        support=sup, height=height, area=area, hull=hull,
                     )
                 )
         return blobs, stats

@@ -200,7 +200,7 @@ class World:
         proj = p.computeProjectionMatrixFOV(cam.fov, W / H, cam.near, cam.far, physicsClientId=self.client)
         _, _, rgba, dbuf, _ = p.getCameraImage(
             W, H, view, proj, renderer=p.ER_TINY_RENDERER, lightAmbientCoeff=amb,
-            lightDiffuseCoeff=dif, lightSpecularCoeff=0.05, lightDirection=[0.4, 0.3, 1.0],
+            lightDiffuseCoeff=dif, lightSpecularCoeff=0.05, lightDirection=[0.3, 0.2, 1.0],
             shadow=0, physicsClientId=self.client,
         )
         rgb = np.ascontiguousarray(np.reshape(rgba, (H, W, 4))[:, :, :3], dtype=np.uint8)
