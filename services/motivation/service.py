@@ -59,11 +59,11 @@ class MotivationService(Service[MotivationConfig]):
             len(g.edges), cfg.graph,
         )
         self.lock = threading.Lock()
-        self.bus.subscribe(K.WORLD_MODEL, self._on_world_model)
-        self.bus.queryable(K.MOTIVATION_NOVELTY, self._on_novelty)
-        inbox = self.bus.inbox(K.PERCEPT, cfg.inbox)
         pub_state = self.bus.publisher(K.MOTIVATION_STATE)
         pub_events = self.bus.publisher(K.MOTIVATION_EVENTS)
+        inbox = self.bus.inbox(K.PERCEPT, cfg.inbox)
+        self.bus.subscribe(K.WORLD_MODEL, self._on_world_model)
+        self.bus.queryable(K.MOTIVATION_NOVELTY, self._on_novelty)
         self.steps = 0
         self.failed = 0
         while not stop.is_set():
