@@ -59,7 +59,16 @@ def play(argv: list[str]) -> int:
     p.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
     p.add_argument("--keys", nargs="+", default=[],
                    help="only these key expressions (relative to the recording's <ns>/<robot>)")
+    p.add_argument("--robot-side", action="store_true",
+                   help="act as the robot side: play only the robot-side keys (clock, sensors) "
+                        "into the bus's <ns>/<robot> (flags or MOTIVE_NS / MOTIVE_ROBOT)")
     args = p.parse_args(argv)
+    if args.robot_side:
+        from motive.keys import ROBOT_SIDE_KEYS
+
+        args.keys = list(args.keys) + [
+            kd.relative(**{name: "*" for name in kd.params}) for kd in ROBOT_SIDE_KEYS
+        ]
     common.setup_logging()
     from motive.keys import KeySpace
     from motive.recorder import Player, recording_prefix
@@ -74,8 +83,11 @@ def play(argv: list[str]) -> int:
         filters = [common.resolve_expr(ks, k) for k in args.keys]
     stop = common.stop_event()
     with common.open_bus(args, "player") as bus:
+        ns, robot = args.ns, args.robot
+        if args.robot_side:  # serve the keys of the bus's deployment, whatever the recording's
+            ns, robot = ns or bus.config.ns, robot or bus.config.robot
         player = Player(bus, args.file, speed=args.speed, loop=args.loop, keys=filters,
-                        ns=args.ns, robot=args.robot)
+                        ns=ns, robot=robot)
         try:
             stats = player.run(stop)
         except (OSError, ValueError) as exc:
