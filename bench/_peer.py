@@ -38,11 +38,14 @@ def reliable(session: zenoh.Session, key: str) -> zenoh.Publisher:
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("mode", choices=["pong-raw", "pong-bus", "sink-raw", "sink-bus"])
+    ap.add_argument("--name", help="liveliness token name (default: the mode)")
     ap.add_argument("--connect", required=True)
     ap.add_argument("--ns", required=True)
     ap.add_argument("--robot", required=True)
+    ap.add_argument("--zmode", choices=["client", "peer"], default="client")
     args = ap.parse_args()
-    cfg = BusConfig(connect=[args.connect], ns=args.ns, robot=args.robot)
+    cfg = BusConfig(mode=args.zmode, connect=[args.connect], ns=args.ns, robot=args.robot,
+                    listen=["tcp/127.0.0.1:0"] if args.zmode == "peer" else [])
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -68,7 +71,7 @@ def main() -> int:
                     count[1] += len(data)
 
                 sub = session.declare_subscriber(keys.key(K.CAMERA_IMAGE, camera="head"), on_frame)
-            token = session.liveliness().declare_token(keys.key(K.HEALTH, service=args.mode))
+            token = session.liveliness().declare_token(keys.key(K.HEALTH, service=args.name or args.mode))
             stop.wait()
             token.undeclare()
             sub.undeclare()
@@ -87,7 +90,7 @@ def main() -> int:
                     count[1] += len(msg.data)
 
                 bus.subscribe(K.CAMERA_IMAGE, on_image, camera="head")
-            bus.declare_health(args.mode)
+            bus.declare_health(args.name or args.mode)
             stop.wait()
             result["rejected"] = sum(c.rejected for c in bus.counters.values())
     result.update(received=count[0], bytes=count[1], latency=lat)

@@ -37,7 +37,7 @@ sys.path.insert(0, str(REPO))
 import zenoh  # noqa: E402
 
 from motive import keys as K  # noqa: E402
-from motive.bus import zenoh_config  # noqa: E402
+from motive.bus import Bus, BusConfig, zenoh_config  # noqa: E402
 from motive.messages import Image, JointCommand, encode  # noqa: E402
 from motive.testing import Stack, running_stack  # noqa: E402
 
@@ -56,6 +56,19 @@ def pct(xs: list[float], q: float) -> float:
     return s[min(len(s) - 1, int(q * len(s)))] if s else float("nan")
 
 
+def _version(dist: str) -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return "not installed"
+
+
+def _dora_version() -> str:
+    return _version("dora-rs")
+
+
 def machine() -> str:
     cpu = "?"
     try:
@@ -67,66 +80,115 @@ def machine() -> str:
         pass
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return (f"{platform.node()}: nproc {os.cpu_count()}, {cpu}, Python {platform.python_version()}, "
-            f"zenoh {zenoh.__version__ if hasattr(zenoh, '__version__') else '?'}, load avg {load:.2f}")
+            f"eclipse-zenoh {_version('eclipse-zenoh')}, dora-rs {_dora_version()}, load avg {load:.2f}")
 
 
-def peer(stack: Stack, mode: str) -> None:
-    stack.start(mode, [*PEER, mode, "--connect", stack.endpoint, "--ns", stack.ns, "--robot", stack.robot])
-    stack.wait_alive([mode], timeout=30)
+def zconf(stack: Stack, zmode: str, robot: str) -> BusConfig:
+    listen = ["tcp/127.0.0.1:0"] if zmode == "peer" else []
+    return BusConfig(mode=zmode, connect=[stack.endpoint], listen=listen, ns=stack.ns, robot=robot)
 
 
-def peer_result(stack: Stack, mode: str) -> dict:
-    code = stack.stop(mode)
-    log = stack.procs[mode].log()
+def peer(stack: Stack, mode: str, zmode: str = "client", robot: str | None = None) -> str:
+    """Start a peer process; its name (and liveliness token) is returned once it is ready."""
+    name = f"{mode}-{zmode}"
+    robot = robot or stack.robot
+    stack.start(name, [*PEER, mode, "--name", name, "--zmode", zmode, "--connect", stack.endpoint,
+                       "--ns", stack.ns, "--robot", robot])
+    with Bus(BusConfig(connect=[stack.endpoint], ns=stack.ns, robot=robot), "bench-wait") as b:
+        missing = b.wait_alive([name], 30)
+    if missing:
+        raise TimeoutError(f"{name} not alive:\n{stack.procs[name].log()[-2000:]}")
+    return name
+
+
+def peer_result(stack: Stack, name: str) -> dict:
+    code = stack.stop(name)
+    log = stack.procs[name].log()
     lines = [ln for ln in log.splitlines() if ln.startswith("RESULT ")]
     if code != 0 or not lines:
-        raise RuntimeError(f"peer {mode} exited {code}:\n{log[-2000:]}")
+        raise RuntimeError(f"peer {name} exited {code}:\n{log[-2000:]}")
     return json.loads(lines[-1][7:])
 
 
 # --- round trip -----------------------------------------------------------------
 
 
-def rtt_raw(stack: Stack, n: int, warmup: int) -> list[float]:
-    got = threading.Event()
-    keys = K.KeySpace(stack.ns, stack.robot)
-    payload = encode(ping_msg(0))
-    out: list[float] = []
-    with zenoh.open(zenoh_config(stack.bus_config())) as session:
-        pub = session.declare_publisher(
+class RawPing:
+    """Ping over plain zenoh-python: publish pre-encoded bytes, wait for the echo."""
+
+    def __init__(self, cfg: BusConfig) -> None:
+        keys = K.KeySpace(cfg.ns, cfg.robot)
+        self.payload = encode(ping_msg(0))
+        self.got = threading.Event()
+        self.session = zenoh.open(zenoh_config(cfg))
+        self.pub = self.session.declare_publisher(
             keys.key(K.CMD_JOINTS, limb="right"),
             congestion_control=zenoh.CongestionControl.BLOCK, reliability=zenoh.Reliability.RELIABLE,
         )
-        sub = session.declare_subscriber(keys.key(K.CMD_JOINTS, limb="left"), lambda s: got.set())
-        for i in range(n + warmup):
-            got.clear()
-            t0 = time.perf_counter()
-            pub.put(payload)
-            if not got.wait(2.0):
-                raise TimeoutError("raw pong did not answer")
-            if i >= warmup:
-                out.append(time.perf_counter() - t0)
-        sub.undeclare()
-        pub.undeclare()
-    return out
+        self.sub = self.session.declare_subscriber(keys.key(K.CMD_JOINTS, limb="left"),
+                                                   lambda s: self.got.set())
+
+    def once(self, i: int) -> float:
+        self.got.clear()
+        t0 = time.perf_counter()
+        self.pub.put(self.payload)
+        if not self.got.wait(2.0):
+            raise TimeoutError("raw pong did not answer")
+        return time.perf_counter() - t0
+
+    def close(self) -> None:
+        self.sub.undeclare()
+        self.pub.undeclare()
+        self.session.close()
 
 
-def rtt_bus(stack: Stack, n: int, warmup: int) -> list[float]:
-    got = threading.Event()
-    out: list[float] = []
-    msgs = [ping_msg(i) for i in range(n + warmup)]
-    with stack.bus("bench-ping") as bus:
-        pub = bus.publisher(K.CMD_JOINTS, limb="right")
-        bus.subscribe(K.CMD_JOINTS, lambda r: got.set(), limb="left")
-        for i, msg in enumerate(msgs):
-            got.clear()
-            t0 = time.perf_counter()
-            pub.put(msg)
-            if not got.wait(2.0):
-                raise TimeoutError("bus pong did not answer")
-            if i >= warmup:
-                out.append(time.perf_counter() - t0)
-    return out
+class BusPing:
+    """Ping over the Motive Bus: a typed JointCommand, decoded and validated at both ends."""
+
+    def __init__(self, cfg: BusConfig, n: int) -> None:
+        self.msgs = [ping_msg(i) for i in range(n)]
+        self.got = threading.Event()
+        self.bus = Bus(cfg, "bench-ping")
+        self.pub = self.bus.publisher(K.CMD_JOINTS, limb="right")
+        self.bus.subscribe(K.CMD_JOINTS, lambda r: self.got.set(), limb="left")
+
+    def once(self, i: int) -> float:
+        msg = self.msgs[i % len(self.msgs)]
+        self.got.clear()
+        t0 = time.perf_counter()
+        self.pub.put(msg)
+        if not self.got.wait(2.0):
+            raise TimeoutError("bus pong did not answer")
+        return time.perf_counter() - t0
+
+    def close(self) -> None:
+        self.bus.close()
+
+
+def rtt_interleaved(stack: Stack, zmode: str, n: int, warmup: int, block: int) -> tuple[list[float], list[float]]:
+    """Raw and Bus round trips in alternating blocks (so machine load hits both alike).
+
+    Each transport has its own robot id, so each ping is answered by its own pong only.
+    """
+    raw_robot, bus_robot = f"{stack.robot}-raw", f"{stack.robot}-bus"
+    names = [peer(stack, "pong-raw", zmode, raw_robot), peer(stack, "pong-bus", zmode, bus_robot)]
+    pings = {"raw": RawPing(zconf(stack, zmode, raw_robot)), "bus": BusPing(zconf(stack, zmode, bus_robot), block)}
+    out: dict[str, list[float]] = {"raw": [], "bus": []}
+    try:
+        for p in pings.values():
+            for i in range(warmup):
+                p.once(i)
+        for b in range(max(1, n // block)):
+            order = ("raw", "bus") if b % 2 == 0 else ("bus", "raw")
+            for name in order:
+                p = pings[name]
+                out[name] += [p.once(i) for i in range(block)]
+    finally:
+        for p in pings.values():
+            p.close()
+        for name in names:
+            peer_result(stack, name)
+    return out["raw"], out["bus"]
 
 
 def dora_available() -> str:
@@ -179,7 +241,7 @@ def frame() -> bytearray:
 
 
 def stream_raw(stack: Stack, seconds: float, rate: float) -> dict:
-    peer(stack, "sink-raw")
+    name = peer(stack, "sink-raw")
     keys = K.KeySpace(stack.ns, stack.robot)
     data = frame()
     sent = 0
@@ -199,13 +261,13 @@ def stream_raw(stack: Stack, seconds: float, rate: float) -> dict:
                 time.sleep(max(0.0, next_t - time.monotonic()))
         time.sleep(0.5)
         pub.undeclare()
-    r = peer_result(stack, "sink-raw")
+    r = peer_result(stack, name)
     r["sent"], r["seconds"] = sent, seconds
     return r
 
 
 def stream_bus(stack: Stack, seconds: float, rate: float) -> dict:
-    peer(stack, "sink-bus")
+    name = peer(stack, "sink-bus")
     data = bytes(frame())
     sent = 0
     with stack.bus("bench-camera") as bus:
@@ -220,7 +282,7 @@ def stream_bus(stack: Stack, seconds: float, rate: float) -> dict:
                 next_t += 1.0 / rate
                 time.sleep(max(0.0, next_t - time.monotonic()))
         time.sleep(0.5)
-    r = peer_result(stack, "sink-bus")
+    r = peer_result(stack, name)
     r["sent"], r["seconds"] = sent, seconds
     return r
 
@@ -255,7 +317,7 @@ def stream_dora(workdir: Path, seconds: float, rate: float) -> dict:
 def rtt_row(name: str, xs: list[float], ref: list[float] | None) -> str:
     p50, p99 = pct(xs, 0.5) * 1e6, pct(xs, 0.99) * 1e6
     ratio = f"{pct(xs, 0.5) / pct(ref, 0.5):6.3f}" if ref else "     -"
-    return f"  {name:<22} {len(xs):>6} {p50:>9.1f} {p99:>9.1f} {statistics.mean(xs) * 1e6:>9.1f}  {ratio}"
+    return f"  {name:<28} {len(xs):>6} {p50:>9.1f} {p99:>9.1f} {statistics.mean(xs) * 1e6:>9.1f}  {ratio}"
 
 
 def stream_row(name: str, r: dict) -> str:
@@ -267,8 +329,9 @@ def stream_row(name: str, r: dict) -> str:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--rounds", type=int, default=5, help="rounds of (client, peer, dora)")
     ap.add_argument("--n", type=int, default=2000, help="round trips per round and transport")
+    ap.add_argument("--block", type=int, default=100, help="raw/bus alternate every this many")
     ap.add_argument("--warmup", type=int, default=200)
     ap.add_argument("--camera-seconds", type=float, default=5.0)
     ap.add_argument("--flood-seconds", type=float, default=3.0)
@@ -276,35 +339,29 @@ def main() -> int:
     ap.add_argument("--json", help="also write the figures to this file")
     args = ap.parse_args()
 
-    print(f"machine: {machine()}")
+    print(f"machine: {machine()}", flush=True)
     why_no_dora = "disabled with --no-dora" if args.no_dora else dora_available()
     size = len(encode(ping_msg(0)))
-    raw: list[float] = []
-    bus: list[float] = []
-    dora: list[float] = []
-    round_ratios: list[float] = []
+    rtt: dict[str, list[float]] = {k: [] for k in ("raw client", "bus client", "raw peer", "bus peer", "dora")}
     streams: dict[str, dict] = {}
     with tempfile.TemporaryDirectory(prefix="motive-bench-") as tmp, running_stack(Path(tmp) / "stack") as stack:
         work = Path(tmp)
-        peer(stack, "pong-raw")
-        peer(stack, "pong-bus")
         for r in range(args.rounds):
-            order = [("raw", rtt_raw), ("bus", rtt_bus)] if r % 2 == 0 else [("bus", rtt_bus), ("raw", rtt_raw)]
-            got = {}
-            for name, fn in order:
-                got[name] = fn(stack, args.n, args.warmup)
-            raw += got["raw"]
-            bus += got["bus"]
-            round_ratios.append(pct(got["bus"], 0.5) / pct(got["raw"], 0.5))
+            line = [f"round {r + 1}/{args.rounds}:"]
+            for zmode in ("client", "peer"):
+                raw, bus = rtt_interleaved(stack, zmode, args.n, args.warmup, args.block)
+                rtt[f"raw {zmode}"] += raw
+                rtt[f"bus {zmode}"] += bus
+                line.append(f"{zmode} raw {pct(raw, .5) * 1e6:.0f} bus {pct(bus, .5) * 1e6:.0f} us "
+                            f"({pct(bus, .5) / pct(raw, .5):.3f});")
             if not why_no_dora:
                 try:
-                    dora += rtt_dora(work, args.n, args.warmup, size)
+                    d = rtt_dora(work, args.n, args.warmup, size)
+                    rtt["dora"] += d
+                    line.append(f"dora {pct(d, .5) * 1e6:.0f} us")
                 except Exception as exc:  # noqa: BLE001 - say why and go on
                     why_no_dora = f"dora run failed: {exc}"
-            print(f"round {r + 1}/{args.rounds}: p50 raw {pct(got['raw'], .5) * 1e6:.1f} us, "
-                  f"bus {pct(got['bus'], .5) * 1e6:.1f} us, ratio {round_ratios[-1]:.3f}", flush=True)
-        peer_result(stack, "pong-raw")
-        peer_result(stack, "pong-bus")
+            print(" ".join(line), flush=True)
 
         for label, seconds, rate in (("30 Hz", args.camera_seconds, 30.0), ("max", args.flood_seconds, 0.0)):
             streams[f"raw {label}"] = stream_raw(stack, seconds, rate)
@@ -316,24 +373,37 @@ def main() -> int:
                     print(f"dora stream failed: {exc}")
 
     print()
-    print(f"Round trip, {size}-byte typed JointCommand, client -> router -> client, "
-          f"{args.rounds} rounds x {args.n} (after {args.warmup} warm-up)")
-    print(f"  {'':<22} {'n':>6} {'p50 us':>9} {'p99 us':>9} {'mean us':>9}  p50 ratio to raw zenoh")
-    print(rtt_row("raw zenoh-python", raw, None))
-    print(rtt_row("motive Bus (typed)", bus, raw))
+    print(f"Round trip of a {size}-byte typed JointCommand between two processes, "
+          f"{args.rounds} rounds x {args.n} per transport (raw and Bus alternating every "
+          f"{args.block}), after {args.warmup} warm-up")
+    print("  client: client -> router -> client (the default deployment); peer: peer-to-peer "
+          "(both peers also connected to the router)")
+    print(f"  {'':<28} {'n':>6} {'p50 us':>9} {'p99 us':>9} {'mean us':>9}  p50 ratio")
+    for zmode in ("client", "peer"):
+        raw, bus = rtt[f"raw {zmode}"], rtt[f"bus {zmode}"]
+        print(rtt_row(f"raw zenoh-python, {zmode}", raw, None))
+        print(rtt_row(f"motive Bus, {zmode}", bus, raw) + "  (to raw zenoh)")
+    dora = rtt["dora"]
     if dora:
-        print(rtt_row("dora-rs 1.1 (2 py nodes)", dora, raw))
+        print(rtt_row("dora-rs 1.1.0, 2 py nodes", dora, None))
     else:
         print(f"  dora-rs: not measured: {why_no_dora}")
-    ratio = pct(bus, 0.5) / pct(raw, 0.5)
-    print(f"  Bus / raw zenoh p50: {ratio:.3f} (per-round: {', '.join(f'{x:.3f}' for x in round_ratios)}; "
-          f"median {statistics.median(round_ratios):.3f}); target <= 1.15: "
-          f"{'met' if ratio <= 1.15 else 'NOT met'}")
-    if dora:
-        dr = pct(bus, 0.5) / pct(dora, 0.5)
-        print(f"  Bus / dora-rs p50: {dr:.3f}; target <= 0.667: {'met' if dr <= 2 / 3 else 'NOT met'}")
     print()
-    print("Camera stream, 320x240 RGB (230400 B + header), latest QoS (best effort, drop)")
+    verdict = {}
+    for zmode in ("client", "peer"):
+        raw, bus = rtt[f"raw {zmode}"], rtt[f"bus {zmode}"]
+        ratio = pct(bus, 0.5) / pct(raw, 0.5)
+        verdict[f"bus/raw {zmode}"] = ratio
+        print(f"  Bus / raw zenoh p50, {zmode:<6}: {ratio:.3f}  (target <= 1.15: "
+              f"{'met' if ratio <= 1.15 else 'NOT met'})")
+    if dora:
+        for zmode in ("client", "peer"):
+            dr = pct(rtt[f"bus {zmode}"], 0.5) / pct(dora, 0.5)
+            verdict[f"bus/dora {zmode}"] = dr
+            print(f"  Bus / dora-rs p50,  {zmode:<6}: {dr:.3f}  (target <= 0.667: "
+                  f"{'met' if dr <= 2 / 3 else 'NOT met'})")
+    print()
+    print("Camera stream, 320x240 RGB (230400 B + header), latest QoS (best effort, drop), client mode")
     print(f"  {'':<22} {'sent/s':>9} {'recv/s':>9} {'MB/s':>8} {'drop%':>6} {'p50 ms':>8} {'p99 ms':>8}")
     for name, r in streams.items():
         print(stream_row(name, r))
@@ -341,8 +411,8 @@ def main() -> int:
         summary = {
             "machine": machine(),
             "rtt_us": {k: {"p50": pct(v, .5) * 1e6, "p99": pct(v, .99) * 1e6, "n": len(v)}
-                       for k, v in (("raw", raw), ("bus", bus), ("dora", dora)) if v},
-            "round_ratios": round_ratios,
+                       for k, v in rtt.items() if v},
+            "ratios": verdict,
             "dora": why_no_dora or "ok",
             "streams": {k: {kk: vv for kk, vv in v.items() if kk != "latency"} |
                         {"lat_p50_ms": pct(v.get("latency") or [], .5) * 1e3,

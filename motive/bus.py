@@ -22,9 +22,10 @@ import zenoh
 
 from motive.keys import HEALTH, KeyDef, KeySpace, QoS
 from motive.messages import DecodeError, ErrorReply, Message, decode, encode
-from motive.messages.base import _decoder
+from motive.messages.base import _decoder, _encoder
 
 _PUT = zenoh.SampleKind.PUT
+_encode = _encoder.encode  # the same encoder as motive.messages.encode, one call less
 _WILDCARDS = ("*", "$", "?", "#")
 
 M = TypeVar("M", bound=Message)
@@ -177,7 +178,7 @@ class TypedPublisher(Generic[M]):
         schema = self._schema
         if schema is not None and type(msg) is not schema and not isinstance(msg, schema):
             raise TypeError(f"'{self.key}' carries {schema.SCHEMA}, not {type(msg).__name__}")
-        self._zput(encode(msg))
+        self._zput(_encode(msg))
         self._counters.published += 1
 
     def matching(self) -> bool:
@@ -313,7 +314,9 @@ class Bus:
         monotonic = time.monotonic
 
         def on_sample(sample: zenoh.Sample) -> None:
-            if sample.kind != _PUT:
+            payload = sample.payload.to_bytes()
+            # a DELETE has no payload; checking the kind only then saves a slow enum compare
+            if not payload and sample.kind != _PUT:
                 return
             key = fixed_key or str(sample.key_expr)
             c = fixed_counters or self._count(key)
@@ -321,7 +324,6 @@ class Bus:
             if not c.first_at:
                 c.first_at = now
             c.last_at = now
-            payload = sample.payload.to_bytes()
             try:
                 msg = fast(payload)
                 if msg.v > version:
