@@ -33,7 +33,11 @@ def cells(line: str) -> list[str]:
 
 
 def parse_contract(text: str) -> tuple[dict[str, str], dict[str, dict[str, tuple[str, bool]]]]:
-    """(key template -> schema name, schema name -> {field: (type, required)})."""
+    """(key template -> schema name, schema name -> {field: (type, required)}).
+
+    Topics are the rows of a key table whose QoS column says ``latest`` or ``reliable``, and
+    rows that describe a key as ``topic `motive/X`, reliable`` (section 7).
+    """
     keys: dict[str, str] = {}
     schemas: dict[str, dict[str, tuple[str, bool]]] = {}
     current: str | None = None
@@ -53,6 +57,12 @@ def parse_contract(text: str) -> tuple[dict[str, str], dict[str, dict[str, tuple
             schema = re.fullmatch(r"`(motive/\w+)`", row[1])
             if key and schema:
                 keys[key.group(1)] = schema.group(1)
+        elif len(row) >= 2 and (
+            topic := re.search(r"topic `(motive/\w+)`, (?:reliable|latest)", row[1])
+        ):  # a topic among the queries of a service's key table (e.g. ltm/changes)
+            key = re.fullmatch(r"`([^`]+)`", row[0])
+            if key:
+                keys[key.group(1)] = topic.group(1)
         elif current and len(row) >= 3:
             name = re.fullmatch(r"`(\w+)`", row[0])
             if name:

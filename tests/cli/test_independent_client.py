@@ -39,8 +39,6 @@ def test_contract_lists_every_topic_key_of_the_code() -> None:
     text = CONTRACT.read_text()
     keys, _ = parse_contract(text)
     code = {kd.template.replace("{", "<").replace("}", ">"): kd.schema.SCHEMA for kd in TOPICS}  # type: ignore[union-attr]
-    if "\nLTM_SECTION\n" in text:  # section 7 not written yet: its keys are checked once it is
-        code = {k: v for k, v in code.items() if not k.startswith("ltm/")}
     missing = sorted(set(code) - set(keys))
     assert not missing, f"topic keys of motive/keys.py absent from docs/contract.md: {missing}"
     assert {k: keys[k] for k in code} == code
