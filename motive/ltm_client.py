@@ -344,7 +344,8 @@ class LtmClient:
 
         ``since`` None starts from the LTM's current sequence number. The follower fills gaps
         (a missed sample, an LTM restart) from ``ltm/changes/since`` and polls every ``poll_s``
-        seconds when the feed is quiet. The callback runs in the follower's own thread.
+        seconds when the feed is quiet. Changes already committed after ``since`` are delivered
+        before this returns (in the caller's thread); later ones in the follower's own thread.
         """
         f = ChangeFollower(self, callback, since, poll_s)
         self._followers.append(f)
@@ -381,6 +382,7 @@ class ChangeFollower:
         self.filled = 0  # changes fetched from ltm/changes/since rather than the feed
         client.bus.subscribe(K.LTM_CHANGES, self._on_sample)
         self.last_seq = client.last_seq() if since is None else since
+        self._fill()  # caught up before follow_changes returns
         self._thread = threading.Thread(target=self._run, name="ltm-follower", daemon=True)
         self._thread.start()
 
@@ -414,7 +416,6 @@ class ChangeFollower:
                 self._deliver(ch)
 
     def _run(self) -> None:
-        self._fill()
         while not self._stop.is_set():
             try:
                 ch = self._q.get(timeout=self._poll_s)

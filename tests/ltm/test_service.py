@@ -42,7 +42,7 @@ def test_read_write_errors_and_feed(stack: Stack, tmp_path: Path) -> None:
             if ch.kind == "edge":
                 got.set()
 
-        follower = ltm.follow_changes(on_change, since=g.seq, poll_s=0.5)
+        follower = ltm.follow_changes(on_change, since=g.seq, poll_s=60)
         r = ltm.put_goal(id="G12", name="brick_pushed_off", predicate="delta(bricks_on_table) < -0.5",
                          origin="discovered", contexts=[("bricks_on_table > 0", "no brick")])
         assert r.seqs == [52] and r.last_seq == 52
