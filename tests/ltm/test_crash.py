@@ -22,7 +22,7 @@ from motive.testing import REPO, free_port
 
 pytestmark = pytest.mark.multiprocess
 WRITERS = ("a", "b", "c")
-COUNT = 80  # transactions per writer, three ops each
+COUNT = 150  # transactions per writer, three ops each
 
 
 def _supervisord_conf(run_dir: Path, endpoint: str, ns: str, robot: str, ltm_argv: list[str]) -> str:
