@@ -33,8 +33,8 @@ class RestartPolicy(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
 
     respawn: bool = True  # restart when it exits, whatever the code
     respawn_max_retries: int = 10  # give up after this many quick failures in a row
-    startsecs: float = 1.0  # a process that lives this long counts as started
-    sigterm_timeout: float = 10.0  # s between SIGTERM and SIGKILL on stop
+    startsecs: int = 1  # s a process must live to count as started
+    sigterm_timeout: int = 10  # s between SIGTERM and SIGKILL on stop
 
 
 class ServiceEntry(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
@@ -155,10 +155,10 @@ def supervisord_conf(stack: StackFile, run_dir: Path) -> str:
             f"priority={priority}",
             "autostart=true",
             f"autorestart={'true' if policy.respawn else 'false'}",
-            f"startsecs={policy.startsecs:g}",
+            f"startsecs={policy.startsecs}",
             f"startretries={policy.respawn_max_retries}",
             "stopsignal=TERM",
-            f"stopwaitsecs={policy.sigterm_timeout:g}",
+            f"stopwaitsecs={policy.sigterm_timeout}",
             "stopasgroup=true",
             "killasgroup=true",
             "redirect_stderr=true",
@@ -171,7 +171,7 @@ def supervisord_conf(stack: StackFile, run_dir: Path) -> str:
     router_argv = [sys.executable, "-m", "motive.router", "--listen", stack.router.listen]
     if stack.router.config:
         router_argv += ["--config", resolve(stack.router.config)]
-    lines += program("router", router_argv, RestartPolicy(startsecs=0.5), 10)
+    lines += program("router", router_argv, RestartPolicy(startsecs=1), 10)
     for i, entry in enumerate(stack.services):
         if entry.enabled:
             lines += program(entry.instance, service_argv(entry), entry.restart, 100 + i)

@@ -63,15 +63,27 @@ def start_stack(stack: StackFile, run_dir: Path, foreground: bool = False) -> in
     cmd = [sys.executable, "-m", "supervisor.supervisord", "-c", str(conf)]
     if foreground:
         os.execv(sys.executable, [*cmd, "-n"])
-    subprocess.run(cmd, check=True)
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode:
+        print(f"motive up: supervisord failed: {done.stdout}{done.stderr}", file=sys.stderr)
+        return 1
     return 0
 
 
 def wait_services(stack: StackFile, timeout: float) -> set[str]:
     """Wait for every enabled service's liveliness token; return the missing ones."""
     names = {e.instance for e in stack.services if e.enabled}
-    with Bus(_bus_config(stack), "motive-cli") as bus:
-        return bus.wait_alive(names, timeout)
+    deadline = time.monotonic() + timeout
+    while True:  # the router may still be starting
+        try:
+            bus = Bus(_bus_config(stack), "motive-cli")
+            break
+        except Exception:  # zenoh.ZError: nothing listening yet
+            if time.monotonic() > deadline:
+                return names | {"router"}
+            time.sleep(0.2)
+    with bus:
+        return bus.wait_alive(names, max(0.1, deadline - time.monotonic()))
 
 
 def up(argv: list[str]) -> int:
@@ -148,7 +160,12 @@ def status(argv: list[str]) -> int:
         print(f"motive status: bad stack file: {exc}", file=sys.stderr)
         return 2
     expected = [e.instance for e in stack.services if e.enabled]
-    with Bus(_bus_config(stack), "motive-cli") as bus:
+    try:
+        bus_ctx = Bus(_bus_config(stack), "motive-cli")
+    except Exception as exc:  # zenoh.ZError: no router there
+        print(f"motive status: no router at {stack.router.listen} ({exc})", file=sys.stderr)
+        return 1
+    with bus_ctx as bus:
         alive = bus.alive_services(timeout=1.0)
         rates = measure_rates(bus, args.duration)
     prefix = f"{stack.bus.ns}/{stack.bus.robot}/"

@@ -26,6 +26,7 @@ class SimConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     sensor_hz: int = 10  # joints, grippers, range: samples per robot second
     ack_from: list[str] = msgspec.field(default_factory=lambda: ["policies"])  # lockstep acknowledgers
     ack_timeout: float = 30.0  # s wall: a missing ack becomes a logged stall, then the tick advances
+    ack_republish: float = 3.0  # s wall: republish the current tick while its acks are missing
     watchdog_timeout: float = 5.0  # s robot time without a joint command -> arms hold position
     render: Literal["fast", "full"] = "fast"  # fast: collision shapes as visuals (~25 ms/frame)
     cameras: bool = True  # render and publish camera images

@@ -77,6 +77,9 @@ class SimService(Service[SimConfig]):
                 self.sim.joint_command(item.msg, limb)
             except CommandRejected as exc:
                 self._reject("joint command", item.key, str(exc))
+            except Exception as exc:  # noqa: BLE001 - a command must never stop the sim
+                self.log.exception("joint command on '%s' failed", item.key)
+                self._reject("joint command", item.key, f"internal error: {exc!r}")
         for item in self.grip_box.drain():
             side = self.bus.keys.params_of(K.CMD_GRIPPER, item.key).get("side", "?")
             try:
@@ -85,8 +88,15 @@ class SimService(Service[SimConfig]):
                 self.sim.gripper_command(item.msg, side)
             except CommandRejected as exc:
                 self._reject("gripper command", item.key, str(exc))
+            except Exception as exc:  # noqa: BLE001
+                self.log.exception("gripper command on '%s' failed", item.key)
+                self._reject("gripper command", item.key, f"internal error: {exc!r}")
         for item in self.say_box.drain():
-            self.sim.say(item.msg.text, item.msg.kind)
+            try:
+                self.sim.say(item.msg.text, item.msg.kind)
+            except Exception as exc:  # noqa: BLE001
+                self.log.exception("say on '%s' failed", item.key)
+                self._reject("say command", item.key, f"internal error: {exc!r}")
 
     # --- publishing ---------------------------------------------------------
     def publish_proprio(self, tick: int) -> None:
@@ -112,6 +122,7 @@ class SimService(Service[SimConfig]):
             seed = self._reset_req[-1]
             self._reset_req.clear()
         self.joint_box.drain(), self.grip_box.drain(), self.say_box.drain()
+        self.sim.tick += 1  # the tick the reset world is first published in
         self.sim.reset(seed)
         self.sim.event("reset", seed=float(seed))
         self.log.info("reset with seed %d", seed)
@@ -123,6 +134,11 @@ class SimService(Service[SimConfig]):
     def run(self, stop: threading.Event) -> None:
         cfg = self.config
         tick = 0
+        if self.acks is not None and self.acks.required:
+            # lockstep: start only once the acknowledgers listen, so tick 0 is not lost
+            missing = self.bus.wait_alive(self.acks.required, cfg.ack_timeout)
+            if missing:
+                self.log.warning("starting without %s alive", ",".join(sorted(missing)))
         self.publish_proprio(tick)
         self.publish_tick(tick)
         wall0 = time.monotonic()
@@ -139,8 +155,8 @@ class SimService(Service[SimConfig]):
                     self.sim.event("stall", tick=float(tick), missing=",".join(sorted(missing)))
             if stop.is_set():
                 break
-            if self._maybe_reset():
-                tick = 0
+            if self._maybe_reset():  # ticks keep counting: followers never see the clock go back
+                tick = self.sim.tick
                 self.publish_proprio(tick)
                 self.publish_tick(tick)
                 wall0 = time.monotonic()
@@ -160,6 +176,7 @@ class SimService(Service[SimConfig]):
 
     def _wait_acks(self, tick: int, stop: threading.Event) -> set[str]:
         deadline = time.monotonic() + self.config.ack_timeout
+        republish_at = time.monotonic() + self.config.ack_republish
         while not stop.is_set():
             if self._reset_req:
                 return set()
@@ -167,6 +184,11 @@ class SimService(Service[SimConfig]):
             missing = self.acks.wait(tick, min(0.5, max(0.0, left)))
             if not missing or left <= 0:
                 return missing
+            if time.monotonic() >= republish_at:
+                # a follower that joined late (or a restarted one) missed this tick: say it again
+                republish_at = time.monotonic() + self.config.ack_republish
+                self.publish_proprio(tick)
+                self.publish_tick(tick)
         return set()
 
     def close(self) -> None:

@@ -1,0 +1,18 @@
+# Section 4.2 / Fig. 7: skill bootstrapping from the cognitive drives only (novelty and
+# effectance, equally weighted), on the 4.2 scene. Starts from the bootstrap LTM seed.
+name: bootstrap
+description: "Fig. 7: push and grasp learned from novelty and effectance"
+steps: 600
+seed: 1
+wall_timeout: 2400
+record: true
+stack:
+  services:
+    - service: ltm
+      set: ["db_path={run_dir}/ltm.sqlite", "seed=experiments/bootstrap/ltm.yaml"]
+    - service: sim_baxter
+      set: ["scenario=bootstrap", "seed={seed}"]
+    - service: perception
+    - service: motivation
+      set: ["drives=experiments/bootstrap/drives.yaml", "graph_file=experiments/bootstrap/ltm.yaml", "seed={seed}"]
+    - service: policies

@@ -1,0 +1,18 @@
+# Section 4.3 / Fig. 10: the operational run. Starts from the Fig. 8 LTM seed
+# (experiments/operational/ltm.yaml), a fresh memory per run (db in the run directory).
+name: operational
+description: "Fig. 10: light decay, verification and collection operators, button removed, bricks run out"
+steps: 400
+seed: 1
+wall_timeout: 1800
+record: true
+stack:
+  services:
+    - service: ltm
+      set: ["db_path={run_dir}/ltm.sqlite", "seed=experiments/operational/ltm.yaml"]
+    - service: sim_baxter
+      set: ["scenario=operational", "seed={seed}"]
+    - service: perception
+    - service: motivation
+      set: ["drives=experiments/operational/drives.yaml", "seed={seed}"]
+    - service: policies
