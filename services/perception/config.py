@@ -88,7 +88,10 @@ class HumansConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
         default_factory=lambda: {"1": "verifier", "2": "collector", "3": "helper"}
     )  # badge id -> operator role
     thumbs_up_id: int = 10  # marker shown next to the badge while satisfied
-    thumbs_max_dx: float = 6.0  # thumbs-up marker belongs to a badge within this many badge widths
+    # where a thumbs-up card is held, in badge widths: [lateral towards the image centre, up]
+    thumbs_offset: list[float] = msgspec.field(default_factory=lambda: [2.5, 2.5])
+    thumbs_max_dx: float = 2.0  # max distance (badge widths) of a card from that expected spot
+    dim_level: float = 60.0  # median grey below which detection is repeated on an equalised image
 
 
 class LightConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):

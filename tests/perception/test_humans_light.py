@@ -22,7 +22,9 @@ from tests.perception.scenes import World
         [("collector", 2, -0.42, True)],
         [("verifier", 1, 0.42, False), ("collector", 2, -0.42, True)],
         [("helper", 3, 0.0, False)],
-        [("stranger", 7, 0.0, True)],
+        [("stranger", 7, 0.42, True)],
+        [("verifier", 1, 0.42, True), ("collector", 2, -0.42, True), ("helper", 3, 0.0, False)],
+        [("verifier", 1, 0.42, True), ("collector", 2, -0.42, False), ("helper", 3, 0.0, False)],
     ],
 )
 def test_identity_presence_and_thumbs_up(tmp_path: Path, people) -> None:
@@ -44,11 +46,13 @@ def test_identity_presence_and_thumbs_up(tmp_path: Path, people) -> None:
         assert np.sign(h.bearing) == np.sign(y) or abs(y) < 1e-9
 
 
-def test_humans_in_dim_light(tmp_path: Path) -> None:
+@pytest.mark.parametrize("level", [0.0, 0.03, 0.1])
+def test_humans_in_dim_light(tmp_path: Path, level: float) -> None:
     with World(tmp_path) as w:
         w.human("verifier", 1, 0.42, True)
-        pc, _ = perceive(w, 0.1)
-    assert [(h.role, h.thumbs_up) for h in pc.humans] == [("verifier", True)]
+        w.human("collector", 2, -0.42, False)
+        pc, _ = perceive(w, level)
+    assert sorted((h.role, h.thumbs_up) for h in pc.humans) == [("collector", False), ("verifier", True)]
 
 
 def test_roles_come_from_config(tmp_path: Path) -> None:
