@@ -94,6 +94,8 @@ class Options(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     max_loss: float = 0.5  # fraction of samples that may be lost ("latest" keys drop under load)
     time_tolerance: float = 1e-3  # s, |sim_time - tick * tick_period|
     ack_as: str = "policies"  # the acknowledger the robot side waits for in lockstep
+    passive: bool = False  # send no command and withhold no ack: only the clock and the keys
+    # (for a robot side that cannot obey, such as a replay of a recording)
 
 
 @dataclass
@@ -354,6 +356,9 @@ class _Scenario:
         now = self.lis.arm_now()
         name = ph.name
 
+        if name == "wait_state" and o.passive:
+            self._enter("measure", t)
+            return
         if name == "wait_state":
             grip = self.lis.gripper
             if now is not None and grip is not None:
@@ -531,9 +536,10 @@ def _check_keys(report: Report, lis: _Listener, bus: Bus, t0: float, t1: float, 
         inside = sorted(s[1] for s in samples if t0 < s[1] <= t1 + 1e-9)
         received = len(inside) / span if span > 0 else 0.0
         nominal = log.kd.rate_hz
-        # the publication rate from the stamps (robust to dropped samples): 1 / median spacing
+        # the publication rate from the stamps (robust to dropped samples): 1 / (lower) median
+        # spacing; a dropped sample doubles one gap, the median ignores it while most arrive
         gaps = sorted(b - a for a, b in zip(inside, inside[1:], strict=False))
-        median = gaps[len(gaps) // 2] if gaps else 0.0
+        median = gaps[(len(gaps) - 1) // 2] if gaps else 0.0
         published = 1.0 / median if median > 0 else float("inf") if gaps else 0.0
         rate_ok = (
             span > 0
@@ -616,7 +622,7 @@ def run(bus: Bus, opts: Options | None = None, progress: Callable[[str], None] |
         scenario.step(clk)
         if scenario.phase.name != prev_phase:
             say(f"t={clk.sim_time:.1f} s tick {clk.tick}: {prev_phase} -> {scenario.phase.name}")
-        if lockstep and not hold_done and len(clocks) >= 2:
+        if lockstep and not opts.passive and not hold_done and len(clocks) >= 2:
             hold_done = True
             t_hold = time.monotonic()
             early = clock_box.get(timeout=opts.lockstep_hold)
@@ -650,7 +656,10 @@ def run(bus: Bus, opts: Options | None = None, progress: Callable[[str], None] |
         report.add("timeout", False, f"the check did not finish within {opts.timeout:g} s wall "
                    f"(phase {scenario.phase.name})")
 
-    if not lockstep and len(arrivals) >= 3:
+    if opts.passive:
+        report.add("passive", True, "no command sent and no ack withheld: joint_command, "
+                   "gripper_command, watchdog and the lockstep wait NOT tested")
+    elif not lockstep and len(arrivals) >= 3:
         gaps = [b - a for a, b in zip(arrivals, arrivals[1:], strict=False)]
         mean = sum(gaps) / len(gaps)
         ok = abs(mean - report.tick_period) <= opts.rate_tolerance * report.tick_period
@@ -662,6 +671,6 @@ def run(bus: Bus, opts: Options | None = None, progress: Callable[[str], None] |
     _check_clock(report, clocks, opts)
     if clocks:
         _check_keys(report, lis, bus, clocks[0].sim_time, clocks[-1].sim_time, opts)
-    order = {"clock": 0, "key": 1, "camera": 1}
+    order = {"passive": -1, "clock": 0, "key": 1, "camera": 1}
     report.results.sort(key=lambda r: order.get(r.name.split(".")[0].split(" ")[0], 2))
     return report

@@ -46,6 +46,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--max-loss", type=float, default=d.max_loss,
                    help="fraction of sensor samples that may be lost in transit")
     p.add_argument("--ack-as", default=d.ack_as, help="service name of the acks sent in lockstep")
+    p.add_argument("--passive", action="store_true",
+                   help="send no command, withhold no ack: check only the clock and the keys "
+                        "(a replay, or a robot that must not move)")
     p.add_argument("--quiet", action="store_true", help="print the report only")
     add_bus_args(p)
     return p
@@ -64,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
                 "limb": args.limb, "joint": args.joint, "delta": args.delta,
                 "gripper_side": args.gripper_side, "watchdog_timeout": args.watchdog_timeout,
                 "watchdog_velocity": args.watchdog_velocity, "lockstep_hold": args.lockstep_hold,
-                "rate_tolerance": args.rate_tolerance, "max_loss": args.max_loss, "ack_as": args.ack_as,
+                "rate_tolerance": args.rate_tolerance, "max_loss": args.max_loss, "passive": args.passive, "ack_as": args.ack_as,
             },
             conformance.Options,
         )
