@@ -55,6 +55,8 @@ class Sim:
         }
         self.timing = {"physics": 0.0, "render": 0.0, "steps": 0, "frames": 0}
         self.seed = cfg.seed
+        self.sim_time = 0.0  # robot time since start; keeps running across resets
+        self.tick = 0  # set by the service; keeps counting across resets
         self.reset(cfg.seed)
 
     # --- build / reset ----------------------------------------------------------
@@ -73,9 +75,8 @@ class Sim:
         self.pieces = Pieces(self.world)
         self.light = Light(self.sc.light)
         self.light.reset()
-        self.sim_time = 0.0
         self.events: list[SimEvent] = []
-        self.tick = 0
+        self.tick0 = self.tick  # scenario time (arrivals, timeline) counts from the reset
         self._serial = {"green_brick": 0, "orange_brick": 0}
         for spec in self.sc.objects:
             if spec.cls == "basket":
@@ -91,13 +92,14 @@ class Sim:
         self.verified: set[str] = set()
         self.collected = 0
         self._missing_since: dict[str, int] = {}
-        self.last_joint_cmd = 0.0
+        self.last_joint_cmd = self.sim_time
         self.watchdog_tripped = True  # nothing to hold before the first command
         self._button_pressed_at = -1e9
         self.world.set_lamp(self.light.level)
-        for _ in range(int(0.2 * self.cfg.physics_hz)):  # let objects settle
+        t = self.sim_time
+        for _ in range(int(0.2 * self.cfg.physics_hz)):  # let objects settle (not robot time)
             self._physics_step()
-        self.sim_time = 0.0
+        self.sim_time = t
         self._update_humans()
 
     def close(self) -> None:
@@ -106,7 +108,7 @@ class Sim:
         except p.error:
             pass
 
-    def event(self, kind: str, **detail: str | float) -> None:
+    def event(self, kind: str, /, **detail: str | float) -> None:
         self.events.append(SimEvent(tick=self.tick, kind=kind, detail=detail))
         log.info("event %s %s", kind, detail or "")
 
@@ -141,8 +143,8 @@ class Sim:
 
     def say(self, text: str, kind: str) -> None:
         self.event("said", text=text, kind=kind)
-        if kind == "help" and operators.request_help(self.helper, self.tick):
-            self.event("help_requested", arrive_tick=float(self.helper.arrive_tick))
+        if kind == "help" and operators.request_help(self.helper, self.tick - self.tick0):
+            self.event("help_requested", arrive_tick=float(self.helper.arrive_tick + self.tick0))
 
     # --- integration ----------------------------------------------------------
     def _physics_step(self) -> None:
@@ -228,7 +230,8 @@ class Sim:
         """Scenario logic at the end of tick ``self.tick``: light, timeline, supply, operators."""
         self.light.tick()
         self.world.set_lamp(self.light.level)
-        for kind in self.timeline.pop(self.tick):
+        k = self.tick - self.tick0  # scenario time
+        for kind in self.timeline.pop(k):
             self._scheduled(kind)
         held = self.held_names()
         stored = self.pieces.stored(held)
@@ -237,14 +240,14 @@ class Sim:
                             no_bricks=not self.pieces.loose(held))
         for op in self.ops:
             was = op.state
-            for kind, detail in operators.tick_operator(op, self.tick, w):
+            for kind, detail in operators.tick_operator(op, k, w):
                 self.event(kind, **detail)
             if op.role == "collector" and was != op.state:
                 if op.state == "present":
                     self._bring_basket()
                 elif op.state == "gone":
                     self._take_basket()
-        for kind, detail in operators.tick_helper(self.helper, self.tick, w):
+        for kind, detail in operators.tick_helper(self.helper, k, w):
             self.event(kind, **detail)
             if kind == "helper_light_on":
                 self.light.last_switch = -1e9

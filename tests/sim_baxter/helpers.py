@@ -42,6 +42,7 @@ class Driver:
 
     def __init__(self, bus: Bus, service: str = "test") -> None:
         self.bus = bus
+        bus.declare_health(service)  # a lockstep sim waits for its acknowledgers to be alive
         self.clock = ClockFollower(bus, service)
         self.truth = bus.latest(K.SIM_TRUTH)
         self.joints = bus.latest(K.JOINTS)
