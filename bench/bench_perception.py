@@ -85,6 +85,10 @@ class Score:
         self.scalars["thumbs_up"].append(pc.scalars["thumbs_up"] == float(any(truth.values())))
         self.scalars["human_present"].append(pc.scalars["human_present"] == float(bool(truth)))
 
+    def report(self) -> str:
+        bad = {k: f"{sum(not x for x in v)}/{len(v)}" for k, v in self.scalars.items() if not all(v)}
+        return f"{self.name}: missed {self.m.misses[:8]} extra {self.m.extras[:8]} scalar misses {bad}"
+
     def row(self) -> dict[str, str]:
         e = np.asarray(self.m.errors) if self.m.errors else np.array([np.nan])
         lt = np.asarray(self.light) if self.light else np.zeros((0, 2))
@@ -231,6 +235,8 @@ def build_sim_scene(sim, seed: int) -> tuple[bool, dict[str, bool]]:
     def free(sep=0.1):
         for _ in range(300):
             x, y = rng.uniform(0.50, 1.05), rng.uniform(-0.25, 0.40)
+            if basket and abs(x - 0.82) < 0.15 and abs(y - 0.10) < 0.15:
+                continue  # clear of the basket's walls
             if all(math.hypot(x - a, y - b) >= sep for a, b in taken):
                 taken.append((x, y))
                 return x, y
@@ -404,6 +410,7 @@ def main() -> int:
     ap.add_argument("--ticks", type=int, default=160)
     ap.add_argument("--latency-ticks", type=int, default=40)
     ap.add_argument("--no-sim", action="store_true")
+    ap.add_argument("--verbose", action="store_true", help="print misses and disagreements")
     args = ap.parse_args()
     if args.quick:
         args.fixtures, args.sim_scenes, args.ticks, args.latency_ticks = 10, 4, 20, 15
@@ -411,10 +418,12 @@ def main() -> int:
     os.sched_setaffinity(0, {cpus[-1]})
     cv2.setNumThreads(1)
     rows = []
+    scores = []
     frames: list[Inputs] = []
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
-        rows.append(bench_fixtures(args.fixtures, Path(d)).row())
+        scores.append(bench_fixtures(args.fixtures, Path(d)))
+        rows.append(scores[-1].row())
         print(f"fixtures done in {time.perf_counter() - t0:.1f} s", flush=True)
     sim_ok = not args.no_sim
     if sim_ok:
@@ -425,10 +434,12 @@ def main() -> int:
             sim_ok = False
     if sim_ok:
         t0 = time.perf_counter()
-        rows.append(bench_sim_scenes(args.sim_scenes, frames).row())
+        scores.append(bench_sim_scenes(args.sim_scenes, frames))
+        rows.append(scores[-1].row())
         print(f"sim scenes done in {time.perf_counter() - t0:.1f} s", flush=True)
         t0 = time.perf_counter()
-        rows.append(bench_sim_run(args.ticks).row())
+        scores.append(bench_sim_run(args.ticks))
+        rows.append(scores[-1].row())
         print(f"sim run done in {time.perf_counter() - t0:.1f} s", flush=True)
     if not frames:
         with tempfile.TemporaryDirectory() as d, World(Path(d)) as w:
@@ -441,6 +452,9 @@ def main() -> int:
     speed = bench_speed(frames)
     os.sched_setaffinity(0, set(cpus))
     lat = bench_latency(frames, args.latency_ticks)
+    if args.verbose:
+        for sc in scores:
+            print(sc.report())
     print()
     print("## Accuracy (targets: precision, recall >= 0.95; median error <= 1.5 cm; identity,")
     print("## gesture >= 0.98; light within 0.05 after calibration, monotonic)")

@@ -24,6 +24,8 @@ class ColourClass(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     flat: bool = False  # a flat area on the table (height above the table must be small)
     max_height: float = 1.0  # m above the support: higher blobs are not this class (robot parts)
     graspable: bool = False  # a candidate for attention and for grasping
+    footprint: float = 0.0  # m^2, top face of one object; a blob with k >= 2 times it is split
+    # into k (touching objects of one colour); 0: never split
     single: bool = False  # one instance at most: all its components are one object (an arm
     # reaching over an area cuts it in two in the image)
 
@@ -31,10 +33,12 @@ class ColourClass(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
 def _palette() -> dict[str, ColourClass]:
     return {
         "green_brick": ColourClass(
-            rgb=[30, 160, 60], s_min=150, graspable=True, max_height=0.5, max_area=0.012
+            rgb=[30, 160, 60], s_min=150, graspable=True, max_height=0.5, max_area=0.012,
+            footprint=0.0016,
         ),
         "orange_brick": ColourClass(
-            rgb=[240, 130, 20], s_min=200, graspable=True, max_height=0.5, max_area=0.012
+            rgb=[240, 130, 20], s_min=200, graspable=True, max_height=0.5, max_area=0.012,
+            footprint=0.0016,
         ),
         "button": ColourClass(
             rgb=[230, 220, 40], hue_tol=6, s_min=150, max_height=0.15, max_area=0.02

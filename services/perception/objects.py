@@ -193,7 +193,7 @@ class ObjectDetector:
             support |= masks[n]
         support = (support > 0) & valid
         blobs: list[Blob] = []
-        H, W = depth.shape
+        frame = {"cam": cam, "depth": depth, "z": z, "t": t, "table_z": table_z, "support": support}
         for name in self.seg.names:
             c = cfg.classes[name]
             own = masks[name]
@@ -230,47 +230,76 @@ class ObjectDetector:
             starts = np.concatenate([[0], cuts])
             ends = np.concatenate([cuts, [len(lab)]])
             for a, b in zip(starts, ends, strict=True):
-                npx = int(b - a)
-                if npx < c.min_pixels:
+                if b - a < c.min_pixels:
                     continue
                 py, px = ys[a:b], xs[a:b]
-                d = depth[py, px]
-                P = cam.rays[py, px] * d[:, None] + t
-                pz = P[:, 2]
-                top = _kth(pz, 0.9)
-                sel = pz >= top - cfg.top_band
-                band = P[sel]
-                pos = band.mean(axis=0).astype(np.float64)
-                lo, hi = band[:, :2].min(axis=0), band[:, :2].max(axis=0)
-                if region:  # occluded in places: the centre of its extent, not of what shows
-                    pos[:2] = (lo + hi) / 2
-                x0, x1, y0, y1 = int(px.min()), int(px.max()) + 1, int(py.min()), int(py.max()) + 1
-                if region:
-                    sup = table_z
-                else:  # support: table / area pixels in a ring around the blob
-                    m = cfg.ground_margin
-                    Y0, Y1, X0, X1 = max(0, y0 - m), min(H, y1 + m), max(0, x0 - m), min(W, x1 + m)
-                    ring = support[Y0:Y1, X0:X1]
-                    rz = z[Y0:Y1, X0:X1][ring]
-                    sup = _kth(rz, 0.5) if rz.size >= 4 else table_z
-                height = max(0.0, top - sup)
-                rng = _kth(d, 0.5)
-                area = npx * (rng * rng) / (cam.fx * cam.fy)
-                if not (c.min_area <= area <= c.max_area):
+                blob = self._blob(name, c, py, px, frame)
+                if blob is None or region or c.footprint <= 0:
+                    if blob is not None:
+                        blobs.append(blob)
                     continue
-                if height > c.max_height + (cfg.height_tol if c.flat else 0.0):
+                k = int(round(blob.extra["top_area"] / c.footprint))
+                if k < 2:
+                    blobs.append(blob)
                     continue
-                px_m = rng / cam.fx  # one pixel on the top face
-                ext = hi - lo
-                size = np.array([ext[0] + px_m, ext[1] + px_m, 0.0 if c.flat else height])
-                hull = None
-                if region:
-                    hull = cv2.convexHull(np.stack([px, py], axis=1).astype(np.int32))
-                blobs.append(
-                    Blob(
-                        cls=name, pixels=npx, centroid_px=(float(px.mean()), float(py.mean())),
-                        bbox=(x0, y0, x1 - x0, y1 - y0), position=pos, size=size, top=top,
-                        support=sup, height=height, area=area, hull=hull,
-                    )
+                # touching bricks of one colour: split the blob by k-means on the top points
+                P = blob.extra["points"]
+                top = blob.extra["top_points"][:, :2].astype(np.float32)
+                cv2.setRNGSeed(0)
+                k = min(k, 6, len(top))
+                _, _, centres = cv2.kmeans(
+                    top, k, None, (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 1e-4), 3,
+                    cv2.KMEANS_PP_CENTERS,
                 )
+                dist = np.linalg.norm(P[:, None, :2] - centres[None, :, :], axis=2)
+                part = np.argmin(dist, axis=1)
+                for j in range(k):
+                    sel = part == j
+                    if sel.sum() >= c.min_pixels:
+                        sub = self._blob(name, c, py[sel], px[sel], frame)
+                        if sub is not None:
+                            blobs.append(sub)
         return blobs, stats
+
+    def _blob(self, name: str, c: ColourClass, py: np.ndarray, px: np.ndarray, f: dict) -> Blob | None:
+        """Describe the pixels (py, px) of one component in the base frame; None if not this class."""
+        cfg = self.cfg
+        cam, depth, z, t, table_z = f["cam"], f["depth"], f["z"], f["t"], f["table_z"]
+        region = name == "basket" or c.flat
+        npx = len(py)
+        d = depth[py, px]
+        P = cam.rays[py, px] * d[:, None] + t
+        pz = P[:, 2]
+        top = _kth(pz, 0.9)
+        band = P[pz >= top - cfg.top_band]
+        pos = band.mean(axis=0).astype(np.float64)
+        lo, hi = band[:, :2].min(axis=0), band[:, :2].max(axis=0)
+        if region:  # occluded in places: the centre of its extent, not of what shows
+            pos[:2] = (lo + hi) / 2
+        x0, x1, y0, y1 = int(px.min()), int(px.max()) + 1, int(py.min()), int(py.max()) + 1
+        if region:
+            sup = table_z
+        else:  # support: table / area pixels in a ring around the blob
+            m = cfg.ground_margin
+            H, W = depth.shape
+            Y0, Y1, X0, X1 = max(0, y0 - m), min(H, y1 + m), max(0, x0 - m), min(W, x1 + m)
+            rz = z[Y0:Y1, X0:X1][f["support"][Y0:Y1, X0:X1]]
+            sup = _kth(rz, 0.5) if rz.size >= 4 else table_z
+        height = max(0.0, top - sup)
+        rng = _kth(d, 0.5)
+        px_area = (rng * rng) / (cam.fx * cam.fy)  # m^2 of one pixel at this range
+        area = npx * px_area
+        if not (c.min_area <= area <= c.max_area):
+            return None
+        if height > c.max_height + (cfg.height_tol if c.flat else 0.0):
+            return None
+        px_m = rng / cam.fx  # one pixel on the top face
+        ext = hi - lo
+        size = np.array([ext[0] + px_m, ext[1] + px_m, 0.0 if c.flat else height])
+        hull = cv2.convexHull(np.stack([px, py], axis=1).astype(np.int32)) if region else None
+        return Blob(
+            cls=name, pixels=npx, centroid_px=(float(px.mean()), float(py.mean())),
+            bbox=(x0, y0, x1 - x0, y1 - y0), position=pos, size=size, top=top,
+            support=sup, height=height, area=area, hull=hull,
+            extra={"top_area": len(band) * px_area, "points": P, "top_points": band},
+        )

@@ -94,3 +94,16 @@ def test_seeded_scenes_precision_recall(tmp_path: Path) -> None:
             total.add(m)
     assert total.precision >= 0.95 and total.recall >= 0.95, (total.misses, total.extras)
     assert float(np.median(total.errors)) <= 0.015
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_touching_bricks_of_one_colour_are_split(tmp_path: Path, n: int) -> None:
+    with World(tmp_path) as w:
+        for i in range(n):
+            w.brick("orange_brick", 0.85 + 0.041 * i, 0.05 + 0.01 * i)
+        w.brick("green_brick", 0.85, -0.2)
+        pc, _ = perceive(w, head=False)
+        m = match(pc.objects, w.truth)
+    assert m.fp == 0 and m.fn == 0, (m.misses, m.extras)
+    assert max(m.errors) < 0.015
+    assert pc.scalars["bricks_on_table"] == n + 1
