@@ -505,7 +505,10 @@ def _check_clock(report: Report, clocks: list[Clock], opts: Options) -> None:
         report.add("clock.sequence", False, f"{len(clocks)} tick(s) seen")
         return
     ticks = [c.tick for c in clocks]
-    bad = [(a, b) for a, b in zip(ticks, ticks[1:], strict=False) if b != a + 1]
+    # a tick may be repeated (a lockstep robot side republishes a tick whose ack is missing),
+    # never skipped nor going back
+    bad = [(a, b) for a, b in zip(ticks, ticks[1:], strict=False) if b not in (a, a + 1)]
+    repeats = sum(b == a for a, b in zip(ticks, ticks[1:], strict=False))
     modes = sorted({c.mode for c in clocks})
     periods = sorted({c.tick_period for c in clocks})
     walls = [c.wall_time for c in clocks]
@@ -513,7 +516,7 @@ def _check_clock(report: Report, clocks: list[Clock], opts: Options) -> None:
     ok = not bad and len(modes) == 1 and len(periods) == 1 and periods[0] > 0 and not back_wall
     report.add(
         "clock.sequence", ok,
-        f"{len(ticks)} ticks {ticks[0]}..{ticks[-1]}; non-consecutive steps: "
+        f"{len(ticks)} ticks {ticks[0]}..{ticks[-1]} ({repeats} repeated); non-consecutive steps: "
         f"{bad[:3] if bad else 'none'}{'...' if len(bad) > 3 else ''}; modes {modes}; "
         f"tick_period {periods}; wall_time going back {back_wall}x",
     )
@@ -597,6 +600,14 @@ def run(bus: Bus, opts: Options | None = None, progress: Callable[[str], None] |
     clocks: list[Clock] = []
     deadline = time.monotonic() + opts.timeout
 
+    if not opts.passive:
+        alive = bus.alive_services(timeout=1.0)
+        if opts.ack_as in alive:
+            report.add("preflight", False, f"a live '{opts.ack_as}' service would send commands and "
+                       f"acks too; stop it first (or run with --passive)")
+            return report
+        # stand in for the executive: a lockstep robot side may wait for its liveliness to start
+        bus.declare_health(opts.ack_as)
     say(f"waiting up to {opts.first_clock_timeout:g} s for the clock on {bus.key(CLOCK)}")
     first = clock_box.get(timeout=opts.first_clock_timeout)
     if first is None:
@@ -625,7 +636,18 @@ def run(bus: Bus, opts: Options | None = None, progress: Callable[[str], None] |
         if lockstep and not opts.passive and not hold_done and len(clocks) >= 2:
             hold_done = True
             t_hold = time.monotonic()
-            early = clock_box.get(timeout=opts.lockstep_hold)
+            early = None
+            while (left := t_hold + opts.lockstep_hold - time.monotonic()) > 0:
+                got = clock_box.get(timeout=left)
+                if got is None:
+                    break
+                clocks.append(got.msg)  # a republished tick is allowed; an advance is not
+                arrivals.append(got.received_at)
+                if got.msg.tick > clk.tick:
+                    early = got
+                    clocks.pop()
+                    arrivals.pop()
+                    break
             if early is not None:
                 report.add(
                     "clock.lockstep", False,
@@ -637,6 +659,10 @@ def run(bus: Bus, opts: Options | None = None, progress: Callable[[str], None] |
                 t_ack = time.monotonic()
                 ack_pub.put(ClockAck(tick=clk.tick, service=opts.ack_as))
                 nxt = clock_box.get(timeout=opts.tick_wait)
+                while nxt is not None and nxt.msg.tick == clk.tick:  # republished just before the ack
+                    clocks.append(nxt.msg)
+                    arrivals.append(nxt.received_at)
+                    nxt = clock_box.get(timeout=opts.tick_wait)
                 if nxt is None:
                     report.add("clock.lockstep", False, f"held tick {clk.tick} for {opts.lockstep_hold:g} s; "
                                f"no tick within {opts.tick_wait:g} s after the ack")
@@ -671,6 +697,6 @@ def run(bus: Bus, opts: Options | None = None, progress: Callable[[str], None] |
     _check_clock(report, clocks, opts)
     if clocks:
         _check_keys(report, lis, bus, clocks[0].sim_time, clocks[-1].sim_time, opts)
-    order = {"passive": -1, "clock": 0, "key": 1, "camera": 1}
+    order = {"preflight": -1, "passive": -1, "clock": 0, "key": 1, "camera": 1}
     report.results.sort(key=lambda r: order.get(r.name.split(".")[0].split(" ")[0], 2))
     return report
