@@ -283,7 +283,7 @@ class Sim:
                 humans.place(self.cid, body, op is not None, bool(op and op.thumbs_up))
 
     # --- bricks: supply, basket ---------------------------------------------------
-    def _free_spot(self, center: list[float], size: list[float], clearance: float = 0.07) -> tuple[float, float] | None:
+    def _free_spot(self, center: list[float], size: list[float], clearance: float = 0.065) -> tuple[float, float] | None:
         others = [p.getBasePositionAndOrientation(o.body, physicsClientId=self.cid)[0]
                   for o in self.world.objects.values() if o.cls not in ("storage_area", "assembly_area")]
         for _ in range(30):
@@ -296,6 +296,8 @@ class Sim:
     def _new_brick(self, cls: str) -> bool:
         sup = self.sc.supply
         spot = self._free_spot(sup.region_center, sup.region_size)
+        if spot is None:  # the region is full: around it
+            spot = self._free_spot(sup.region_center, [2 * v for v in sup.region_size])
         if spot is None:
             return False
         self._serial[cls] += 1

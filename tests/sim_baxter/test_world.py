@@ -1,0 +1,197 @@
+"""The world's rules in-process (the Sim without the bus): scenario validation, assembly,
+storage, basket, the operators' conditions, supply and timeline."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+import pytest
+import yaml
+
+from services.sim_baxter.config import SimConfig
+from services.sim_baxter.scenario import ScenarioError, load_scenario, scenario_path
+from services.sim_baxter.sim import Sim
+from services.sim_baxter.world import TABLE_TOP
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "experiments" / "scenarios"
+
+
+@pytest.mark.parametrize("name", ["bootstrap", "operational"])
+def test_shipped_scenarios_validate(name: str) -> None:
+    sc = load_scenario(scenario_path(name))
+    assert sc.name == name and sc.objects
+
+
+@pytest.mark.parametrize(("patch", "field"), [
+    (lambda d: d["objects"][0].update(size=[0.04, 0.04]), "$.objects[0].size"),
+    (lambda d: d["objects"][1].update(cls="teapot"), "$.objects[1].cls"),
+    (lambda d: d["objects"][1].update(name=d["objects"][0]["name"]), "$.objects[1].name"),
+    (lambda d: d["objects"][2].update(colour="red"), "$.objects[2]"),
+    (lambda d: d.update(light={"initial": 2.0}), "$.light.initial"),
+    (lambda d: d.update(operators=[{"role": "verifier", "arrive": {"min": 5, "max": 1}}]), "$.operators[0].arrive"),
+])
+def test_scenario_errors_name_the_field(tmp_path: Path, patch, field: str) -> None:  # noqa: ANN001
+    data = yaml.safe_load((SCENARIOS / "bootstrap.yaml").read_text())
+    patch(data)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ScenarioError) as exc:
+        load_scenario(path)
+    assert exc.value.field.startswith(field), str(exc.value)
+    assert "bad.yaml" in str(exc.value)
+
+
+def _sim(tmp_path: Path, **over: object) -> Sim:
+    data = yaml.safe_load((SCENARIOS / "operational.yaml").read_text())
+    data.update(over)
+    path = tmp_path / "sc.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return Sim(SimConfig(cameras=False), load_scenario(path))
+
+
+def _tick(sim: Sim, n: int = 1) -> None:
+    for _ in range(n):
+        sim.tick += 1
+        for _ in range(sim.samples_per_tick):
+            sim.sample()
+        sim.end_tick()
+
+
+def _place(sim: Sim, name: str, x: float, y: float, z: float | None = None) -> None:
+    o = sim.world.objects[name]
+    z = TABLE_TOP + o.size[2] / 2 + 0.001 if z is None else z
+    p.resetBasePositionAndOrientation(o.body, [x, y, z], [0, 0, 0, 1], physicsClientId=sim.cid)
+    p.resetBaseVelocity(o.body, [0, 0, 0], [0, 0, 0], physicsClientId=sim.cid)
+
+
+def _stack(sim: Sim, green: str, orange: str, x: float, y: float) -> None:
+    _place(sim, green, x, y)
+    _place(sim, orange, x, y, TABLE_TOP + 0.04 + 0.02 + 0.002)
+
+
+def test_assembly_storage_and_supply(tmp_path: Path) -> None:
+    sim = _sim(tmp_path)
+    try:
+        t = sim.truth(0)
+        assert t.bricks_on_table == 2 and t.assembled == 0 and t.button_present
+        _stack(sim, "green_brick_1", "orange_brick_1", 0.62, -0.40)  # in the storage area
+        _tick(sim)
+        t = sim.truth(sim.tick)
+        assert t.assembled == 1 and t.stored == 1 and t.bricks_on_table == 0
+        assert any(e.kind == "assembled" for e in sim.take_events())
+        # the supply puts new bricks on the table after refill_delay_ticks
+        _tick(sim, 3)
+        t = sim.truth(sim.tick)
+        assert t.bricks_on_table == 2, t
+        names = {o.name for o in t.objects}
+        assert {"green_brick_s1", "orange_brick_s1"} <= names
+        # an assembled piece is one body for the gripper: lifting the orange carries the green
+        sim.grasper._attach("right", "orange_brick_1", sim.world.objects["orange_brick_1"].body)
+        assert sim.held_piece("right") == "green_brick_1"
+        sim.grasper.release("right")
+    finally:
+        sim.close()
+
+
+def test_verifier_counts_each_piece_shown_once_then_thumbs_up(tmp_path: Path) -> None:
+    sim = _sim(tmp_path, operators=[{"role": "verifier", "arrive": {"min": 2, "max": 2}, "leave_after_thumbs": 2}],
+               supply={"enabled": False})
+    try:
+        _stack(sim, "green_brick_1", "orange_brick_1", 0.62, -0.40)
+        _tick(sim, 2)
+        t = sim.truth(sim.tick)
+        assert t.humans_present == ["verifier"] and t.stored == 1 and t.thumbs_up == []
+        # hold the piece up towards the humans: 0.3 m above the table, x 0.7
+        tip, _ = sim.robot.link_pose("right_gripper")
+        _place(sim, "orange_brick_1", *tip[:2], tip[2])
+        _place(sim, "green_brick_1", *tip[:2], tip[2] - 0.04)
+        sim.robot.gripper("right", 0.0)  # closed: the grasp is kept
+        sim.grasper._attach("right", "orange_brick_1", sim.world.objects["orange_brick_1"].body)
+        assert tip[0] >= sim.cfg.show_min_x and tip[2] >= TABLE_TOP + sim.cfg.show_min_height
+        _tick(sim)
+        kinds = [e.kind for e in sim.take_events()]
+        assert kinds.count("piece_shown") == 1, kinds
+        t = sim.truth(sim.tick)
+        assert t.verified == 1
+        _tick(sim)
+        t = sim.truth(sim.tick)
+        assert t.thumbs_up == ["verifier"], t
+        _tick(sim, 2)
+        assert sim.truth(sim.tick).humans_present == []
+        assert [e.kind for e in sim.take_events()].count("piece_shown") == 0  # once per piece
+    finally:
+        sim.close()
+
+
+def test_collector_brings_basket_waits_for_n_pieces_and_takes_them(tmp_path: Path) -> None:
+    sim = _sim(tmp_path, operators=[{"role": "collector", "arrive": {"min": 1, "max": 1}, "basket_target": 1,
+                                     "leave_after_thumbs": 1}], supply={"enabled": False})
+    try:
+        _tick(sim)
+        t = sim.truth(sim.tick)
+        basket = next(o for o in t.objects if o.cls == "basket")
+        assert t.humans_present == ["collector"] and t.in_basket == 0
+        bx, by = basket.position[:2]
+        _stack(sim, "green_brick_1", "orange_brick_1", bx, by)
+        p.resetBasePositionAndOrientation(sim.world.objects["green_brick_1"].body, [bx, by, TABLE_TOP + 0.01 + 0.021],
+                                          [0, 0, 0, 1], physicsClientId=sim.cid)
+        _place(sim, "orange_brick_1", bx, by, TABLE_TOP + 0.01 + 0.04 + 0.02 + 0.002)
+        _tick(sim)
+        t = sim.truth(sim.tick)
+        assert t.assembled == 1 and t.in_basket == 1, t
+        assert t.thumbs_up == ["collector"]  # satisfied as soon as the basket holds its N
+        _tick(sim)
+        t = sim.truth(sim.tick)
+        assert t.humans_present == [] and not any(o.cls == "basket" for o in t.objects)
+        assert sim.collected == 1 and t.assembled == 0
+    finally:
+        sim.close()
+
+
+def test_timeline_button_removed_bricks_run_out_and_helper_refills(tmp_path: Path) -> None:
+    sim = _sim(tmp_path, events=[{"at": {"min": 2, "max": 2}, "kind": "remove_button"},
+                                 {"at": {"min": 2, "max": 2}, "kind": "bricks_run_out"}],
+               light={"decay_per_tick": 0.0}, helper={"delay_ticks": 1, "stay_ticks": 2})
+    try:
+        _tick(sim, 2)
+        t = sim.truth(sim.tick)
+        assert not t.button_present
+        kinds = [e.kind for e in sim.take_events()]
+        assert "button_removed" in kinds and "bricks_ran_out" in kinds
+        for name in ("green_brick_1", "orange_brick_1"):  # take the bricks away: none left
+            sim.world.remove(name)
+        _tick(sim, 4)
+        assert sim.truth(sim.tick).bricks_on_table == 0  # no refill after the run-out
+        sim.say("help", "help")
+        _tick(sim, 2)
+        t = sim.truth(sim.tick)
+        assert "helper" in t.humans_present
+        assert t.bricks_on_table == 2 * sim.sc.supply.helper_refill
+        assert "helper_brings_bricks" in [e.kind for e in sim.take_events()]
+    finally:
+        sim.close()
+
+
+def test_same_seed_same_world_other_seed_other_world(tmp_path: Path) -> None:
+    def positions(seed: int) -> list[list[float]]:
+        sim = Sim(SimConfig(cameras=False, seed=seed), load_scenario(scenario_path("operational")))
+        try:
+            _tick(sim, 2)
+            return [o.position for o in sim.truth(sim.tick).objects]
+        finally:
+            sim.close()
+
+    a, b, c = positions(3), positions(3), positions(4)
+    assert a == b and a != c
+    assert np.allclose(np.array(a)[:, 2], np.array(c)[:, 2], atol=1e-3)
+
+
+def test_full_render_loads_meshes() -> None:
+    sim = Sim(SimConfig(cameras=True, render="full"), load_scenario(scenario_path("bootstrap")))
+    try:
+        frames = sim.render(0)
+        assert len(frames) == 2 and frames[0][1].width == 320
+    finally:
+        sim.close()
