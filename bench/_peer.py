@@ -37,7 +37,7 @@ def reliable(session: zenoh.Session, key: str) -> zenoh.Publisher:
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("mode", choices=["pong-raw", "pong-bus", "sink-raw", "sink-bus"])
+    ap.add_argument("mode", choices=["pong-raw", "pong-codec", "pong-bus", "sink-raw", "sink-bus"])
     ap.add_argument("--name", help="liveliness token name (default: the mode)")
     ap.add_argument("--connect", required=True)
     ap.add_argument("--ns", required=True)
@@ -53,13 +53,24 @@ def main() -> int:
     count = [0, 0]  # messages, bytes
     lat: list[float] = []
 
-    if args.mode.endswith("-raw"):
+    if args.mode.endswith(("-raw", "-codec")):
         with zenoh.open(zenoh_config(cfg)) as session:
             keys = K.KeySpace(cfg.ns, cfg.robot)
             if args.mode == "pong-raw":
                 pub = reliable(session, keys.key(K.CMD_JOINTS, limb="left"))
                 sub = session.declare_subscriber(
                     keys.key(K.CMD_JOINTS, limb="right"), lambda s: pub.put(s.payload)
+                )
+            elif args.mode == "pong-codec":  # raw zenoh + the msgspec codec, no Motive layer
+                import msgspec
+
+                from motive.messages import JointCommand
+
+                dec, enc = msgspec.msgpack.Decoder(JointCommand), msgspec.msgpack.Encoder()
+                pub = reliable(session, keys.key(K.CMD_JOINTS, limb="left"))
+                sub = session.declare_subscriber(
+                    keys.key(K.CMD_JOINTS, limb="right"),
+                    lambda s: pub.put(enc.encode(dec.decode(s.payload.to_bytes()))),
                 )
             else:
 

@@ -191,6 +191,45 @@ def rtt_interleaved(stack: Stack, zmode: str, n: int, warmup: int, block: int) -
     return out["raw"], out["bus"]
 
 
+def layer_cost(n: int = 20000, reps: int = 7) -> tuple[float, float]:
+    """Per-message cost (us) of put + delivery to a callback inside one process: raw vs Bus.
+
+    No network, no second process: what the Bus adds per hop (encode, decode + validation,
+    counters, Received), measured without the noise of the round trip. Median of ``reps``.
+    """
+    cfg = BusConfig(mode="peer", connect=[], listen=[], ns="bench", robot="layer")
+    raw_t, bus_t = [], []
+    with Bus(cfg, "bench-layer") as bus:
+        raw_key = K.KeySpace("bench", "layer-raw").key(K.CMD_JOINTS, limb="right")
+        got = [0]
+
+        def count(_x: object) -> None:
+            got[0] += 1
+
+        bus.session.declare_subscriber(raw_key, count)
+        zpub = bus.session.declare_publisher(
+            raw_key, congestion_control=zenoh.CongestionControl.BLOCK,
+            reliability=zenoh.Reliability.RELIABLE,
+        )
+        bus.subscribe(K.CMD_JOINTS, count, limb="right")
+        tpub = bus.publisher(K.CMD_JOINTS, limb="right")
+        msg = ping_msg(1)
+        payload = encode(msg)
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                zpub.put(payload)
+            raw_t.append((time.perf_counter() - t0) / n * 1e6)
+            t0 = time.perf_counter()
+            for _ in range(n):
+                tpub.put(msg)
+            bus_t.append((time.perf_counter() - t0) / n * 1e6)
+        deadline = time.monotonic() + 10
+        while got[0] < 2 * n * reps and time.monotonic() < deadline:
+            time.sleep(0.01)
+    return statistics.median(raw_t), statistics.median(bus_t)
+
+
 def dora_available() -> str:
     """'' if dora can run here, else why not."""
     if shutil.which("dora") is None:
@@ -344,6 +383,8 @@ def main() -> int:
     size = len(encode(ping_msg(0)))
     rtt: dict[str, list[float]] = {k: [] for k in ("raw client", "bus client", "raw peer", "bus peer", "dora")}
     streams: dict[str, dict] = {}
+    layer_raw, layer_bus = layer_cost()
+    print(f"layer cost per message, in-process: raw {layer_raw:.2f} us, Bus {layer_bus:.2f} us", flush=True)
     with tempfile.TemporaryDirectory(prefix="motive-bench-") as tmp, running_stack(Path(tmp) / "stack") as stack:
         work = Path(tmp)
         for r in range(args.rounds):
@@ -402,6 +443,9 @@ def main() -> int:
             verdict[f"bus/dora {zmode}"] = dr
             print(f"  Bus / dora-rs p50,  {zmode:<6}: {dr:.3f}  (target <= 0.667: "
                   f"{'met' if dr <= 2 / 3 else 'NOT met'})")
+    print(f"  Layer cost per message (put + callback in one process, no network): raw zenoh "
+          f"{layer_raw:.2f} us, Bus {layer_bus:.2f} us: the Bus adds {layer_bus - layer_raw:.2f} us "
+          f"per hop, {2 * (layer_bus - layer_raw):.1f} us per round trip (2 hops)")
     print()
     print("Camera stream, 320x240 RGB (230400 B + header), latest QoS (best effort, drop), client mode")
     print(f"  {'':<22} {'sent/s':>9} {'recv/s':>9} {'MB/s':>8} {'drop%':>6} {'p50 ms':>8} {'p99 ms':>8}")
@@ -413,6 +457,7 @@ def main() -> int:
             "rtt_us": {k: {"p50": pct(v, .5) * 1e6, "p99": pct(v, .99) * 1e6, "n": len(v)}
                        for k, v in rtt.items() if v},
             "ratios": verdict,
+            "layer_us": {"raw": layer_raw, "bus": layer_bus},
             "dora": why_no_dora or "ok",
             "streams": {k: {kk: vv for kk, vv in v.items() if kk != "latency"} |
                         {"lat_p50_ms": pct(v.get("latency") or [], .5) * 1e3,
