@@ -18,6 +18,7 @@ TABLE_TOP = -0.18  # table top 0.75 m above the floor
 TABLE_CENTER = (0.80, 0.0)  # m, centre of the table top (x, y)
 TABLE_SIZE = (0.90, 1.40)  # m, extent along x and y
 TABLE_THICK = 0.04
+WALL_X = 2.6  # m: the far wall of the room (behind the humans)
 
 # Class defaults: size [x, y, z] m and mass kg.
 DEFAULT_SIZE: dict[str, tuple[float, float, float]] = {
@@ -74,6 +75,9 @@ class World:
             0, col, vis, [TABLE_CENTER[0], TABLE_CENTER[1], TABLE_TOP - TABLE_THICK / 2], physicsClientId=c
         )
         p.changeDynamics(self.table, -1, lateralFriction=0.6, physicsClientId=c)
+        # the room's far wall behind the humans (visual only): the head camera sees the room
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[0.02, 3.0, 1.3], rgbaColor=[0.67, 0.71, 0.75, 1], physicsClientId=c)
+        p.createMultiBody(0, -1, vis, [WALL_X, 0, FLOOR_Z + 1.3], physicsClientId=c)
         self._build_lamp()
 
     def _build_lamp(self) -> None:

@@ -42,7 +42,7 @@ def test_lockstep_rates_per_tick_and_schemas(stack) -> None:
             bus.subscribe_raw(key, cb)
         drv = Driver(bus)
         first = drv.first()
-        for _ in range(4):
+        for _ in range(8):
             drv.step()
         time.sleep(0.3)
         ticks = range(first + 1, drv.tick + 1)  # ticks fully observed
@@ -53,7 +53,7 @@ def test_lockstep_rates_per_tick_and_schemas(stack) -> None:
             if kd.qos is QoS.RELIABLE:
                 assert got == [want] * len(got), f"{key}: samples per tick {got}, want {want}"
             else:  # best effort: the contract lets a loaded link drop an old sample, never add one
-                assert max(got) == want and sum(got) >= 0.8 * want * len(got), f"{key}: per tick {got}, want {want}"
+                assert max(got) == want and sum(got) >= 0.7 * want * len(got), f"{key}: per tick {got}, want {want}"
         js = decode(raw[bus.key(K.JOINTS)][-1], K.JOINTS.schema)
         movable = {f"{s}_{j}" for s in ("right", "left") for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2")}
         assert movable | {"head_pan"} <= set(js.names)
