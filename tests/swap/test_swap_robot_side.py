@@ -1,6 +1,6 @@
 """Swap proof: the cognitive services run unchanged on three robot sides.
 
-The same cognitive processes, with the same code and the same config (no flag differs), run
+The cognitive processes of deploy/stack.yaml, with the same code and config (no flag differs), run
 against (1) the simulator, (2) the Baxter bridge talking to the rosbridge protocol test
 server and (3) a replay (`motive play --robot-side`) of the robot-side keys recorded in (1).
 Only the robot-side process changes. In each case every cognitive service stays alive and
@@ -15,22 +15,28 @@ from pathlib import Path
 
 import pytest
 
-from motive.keys import MOTIVATION_STATE, PERCEPT
+from motive.keys import CLOCK, MOTIVATION_STATE, PERCEPT
+from motive.stack import load_stack, service_argv
 from motive.testing import REPO, Stack, running_stack
 from tests.baxter_bridge.rosbridge_server import RosbridgeServer
 
 pytestmark = [pytest.mark.multiprocess, pytest.mark.slow]
 
-# the cognitive side: whatever exists of it, always started with the same (default) config
-COGNITIVE = [s for s in ("ltm", "perception", "motivation", "policies")
-             if (REPO / "services" / s / "__main__.py").exists()]
+# the cognitive side: the entries of deploy/stack.yaml that are not the robot side (whatever
+# exists of them), started exactly as the stack file says, the same in every case
+ROBOT_SIDE = {"sim_baxter", "baxter_bridge"}
+ENTRIES = [e for e in load_stack(REPO / "deploy" / "stack.yaml").services
+           if e.service not in ROBOT_SIDE and e.enabled
+           and (REPO / "services" / e.service / "__main__.py").exists()]
+COGNITIVE = [e.instance for e in ENTRIES]
+SIM_ENTRY = next(e for e in load_stack(REPO / "deploy" / "stack.yaml").services if e.service == "sim_baxter")
 BRIDGE_CONFIG = str(REPO / "tests" / "baxter_bridge" / "bridge_test.yaml")
 TICKS = 4  # percepts and motivation states required in each case
 
 
 def _start_cognitive(stack: Stack) -> None:
-    for name in COGNITIVE:
-        stack.start_service(name)
+    for entry in ENTRIES:
+        stack.start(entry.instance, service_argv(entry))
     stack.wait_alive(COGNITIVE, 120)
 
 
@@ -72,12 +78,19 @@ def test_same_cognitive_side_on_sim_bridge_and_replay(tmp_path: Path) -> None:
 
     # 1. the simulator (lockstep; policies acknowledges), recorded for case 3
     with running_stack(tmp_path / "sim") as stack:
-        stack.start_service("sim_baxter")
+        stack.start("sim_baxter", service_argv(SIM_ENTRY))  # the stack file's sim entry
         stack.wait_alive(["sim_baxter"], 60)
         stack.start("record", [sys.executable, "-m", "motive", "record", "-o", str(recording),
                                "clock", "sensors/**"])
         _start_cognitive(stack)
         results["sim"] = _observe(stack, "sim")
+        with stack.bus("swap-test") as bus:  # record well beyond what the replay case observes
+            clock = bus.latest(CLOCK)
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline:
+                c = clock.wait(1.0, after_seq=clock.seq)
+                if c is not None and c.tick >= 3 * TICKS:
+                    break
         assert stack.stop("record") == 0
         assert stack.procs["sim_baxter"].alive()
         _stop_all(stack, "sim")
