@@ -9,6 +9,10 @@ may read the simulator's truth, perception never does):
 2. ``sim scenes``: seeded scenes built in sim_baxter's own world (in-process ``Sim``):
    bricks, assembled pieces (welded by the simulator), pieces in storage and in the
    basket, random light, random operators with or without thumbs-up; truth = SimTruth.
+   Then the right arm moves to a seeded pose over the table and the scene is scored again,
+   at first sight (a fresh perception, so what the arm hides is missed: the truth is every
+   object in the image bounds, occluded or not) and as the next frame of the perception
+   that saw the scene before (objects hidden by the arm are kept).
 3. ``sim run``: the operational scenario's timeline tick by tick (light decays, operators
    arrive and leave), robot idle; perception vs SimTruth every tick.
 
@@ -270,30 +274,62 @@ def build_sim_scene(sim, seed: int) -> tuple[bool, dict[str, bool]]:
     return basket, truth_h
 
 
-def bench_sim_scenes(n: int, frames_out: list) -> Score:
+def arm_over_table(sim, rng) -> None:
+    """Put the right arm in a seeded pose with its gripper 5-30 cm over the table (occlusion)."""
+    import pybullet as p
+
     from services.sim_baxter.world import TABLE_TOP
 
-    s = Score("sim scenes")
+    r = sim.robot
+    target = [float(rng.uniform(0.55, 0.95)), float(rng.uniform(-0.35, 0.15)),
+              TABLE_TOP + float(rng.uniform(0.05, 0.30))]
+    down = p.getQuaternionFromEuler([math.pi, 0, float(rng.uniform(-1, 1))])
+    q = p.calculateInverseKinematics(r.body, r.link["right_gripper"], target, down, maxNumIterations=200,
+                                     physicsClientId=sim.cid)
+    movable = [j for j in range(p.getNumJoints(r.body, physicsClientId=sim.cid))
+               if p.getJointInfo(r.body, j, physicsClientId=sim.cid)[2] != p.JOINT_FIXED]
+    for j, v in zip(movable, q, strict=False):
+        name = p.getJointInfo(r.body, j, physicsClientId=sim.cid)[1].decode()
+        if name.startswith("right_"):
+            p.resetJointState(r.body, j, v, physicsClientId=sim.cid)
+
+
+def _score_sim(s: Score, pc, truth, inp: Inputs, truth_h: dict, basket: bool) -> None:
+    from services.sim_baxter.world import TABLE_TOP
+
+    cam = CameraModel.from_info(inp.ceiling_info)
+    s.m.add(match(pc.objects, sim_truth_objects(truth, cam, TABLE_TOP)))
+    s.humans(truth_h, pc)
+    s.light.append((truth.light_level, pc.scalars["light"]))
+    s.scalars["pieces_in_storage"].append(pc.scalars["pieces_in_storage"] == truth.stored)
+    s.scalars["pieces_in_basket"].append(pc.scalars["pieces_in_basket"] == truth.in_basket)
+    s.scalars["bricks_on_table"].append(pc.scalars["bricks_on_table"] == truth.bricks_on_table)
+    s.scalars["basket_present"].append(pc.scalars["basket_present"] == float(basket))
+    s.frames += 1
+
+
+def bench_sim_scenes(n: int, frames_out: list) -> list[Score]:
+    """Seeded scenes; then the arm moves over the table: scored at first sight (a fresh
+    perception, nothing remembered) and as the next frame of the same perception."""
+    plain = Score("sim scenes")
+    first = Score("arm over the table, first sight")
+    after = Score("arm over the table, next frame")
     sim = make_sim("operational")
     try:
         for seed in range(n):
             basket, truth_h = build_sim_scene(sim, seed)
             inp = _sim_inputs(sim, 0, sim.proprio(0))
             frames_out.append(inp)
-            pc = PerceptionCore(Config()).step(inp)
-            truth = sim.truth(0)
-            cam = CameraModel.from_info(inp.ceiling_info)
-            s.m.add(match(pc.objects, sim_truth_objects(truth, cam, TABLE_TOP)))
-            s.humans(truth_h, pc)
-            s.light.append((truth.light_level, pc.scalars["light"]))
-            s.scalars["pieces_in_storage"].append(pc.scalars["pieces_in_storage"] == truth.stored)
-            s.scalars["pieces_in_basket"].append(pc.scalars["pieces_in_basket"] == truth.in_basket)
-            s.scalars["bricks_on_table"].append(pc.scalars["bricks_on_table"] == truth.bricks_on_table)
-            s.scalars["basket_present"].append(pc.scalars["basket_present"] == float(basket))
-            s.frames += 1
+            core = PerceptionCore(Config())
+            _score_sim(plain, core.step(inp), sim.truth(0), inp, truth_h, basket)
+            arm_over_table(sim, np.random.default_rng(seed + 7))
+            inp = _sim_inputs(sim, 1, sim.proprio(1))
+            truth = sim.truth(1)
+            _score_sim(after, core.step(inp), truth, inp, truth_h, basket)
+            _score_sim(first, PerceptionCore(Config()).step(inp), truth, inp, truth_h, basket)
     finally:
         sim.close()
-    return s
+    return [plain, first, after]
 
 
 def bench_sim_run(ticks: int) -> Score:
@@ -434,8 +470,9 @@ def main() -> int:
             sim_ok = False
     if sim_ok:
         t0 = time.perf_counter()
-        scores.append(bench_sim_scenes(args.sim_scenes, frames))
-        rows.append(scores[-1].row())
+        for sc in bench_sim_scenes(args.sim_scenes, frames):
+            scores.append(sc)
+            rows.append(sc.row())
         print(f"sim scenes done in {time.perf_counter() - t0:.1f} s", flush=True)
         t0 = time.perf_counter()
         scores.append(bench_sim_run(args.ticks))

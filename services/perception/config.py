@@ -122,6 +122,9 @@ class Config(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     stale_ticks: int = 2  # a source older than this many ticks is stale
     far: float = 10.0  # m, focus_distance when nothing is in focus
     held_radius: float = 0.08  # m, an object this close to a closed, holding tip is in the gripper
+    keep_occluded: bool = True  # keep objects hidden by the arm (and the held one) in the scene
+    occlusion_margin: float = 0.03  # m, something this much nearer than an object hides it
+    region_keep: float = 0.8  # a partly hidden region showing less than this of its area keeps its extent
     objects: ObjectsConfig = msgspec.field(default_factory=ObjectsConfig)
     tracking: TrackingConfig = msgspec.field(default_factory=TrackingConfig)
     attention: AttentionConfig = msgspec.field(default_factory=AttentionConfig)

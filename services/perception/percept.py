@@ -42,6 +42,7 @@ from services.perception.detectors import (
 from services.perception.humans import Human, HumanDetector
 from services.perception.kinematics import ARM_JOINTS, Kinematics, tip_link
 from services.perception.objects import CameraModel, ObjectDetector
+from services.perception.occlusion import SceneMemory
 from services.perception.tracking import Tracker
 
 log = logging.getLogger("perception")
@@ -137,6 +138,8 @@ class PerceptionCore:
         self.tracker = Tracker(cfg.tracking)
         self.attention = Attention(cfg.attention)
         self.grasp = GraspMemory(cfg.held_radius)
+        self.memory = SceneMemory(cfg.occlusion_margin, cfg.region_keep)
+        self._singles = {n for n, c in cfg.objects.classes.items() if c.single}
         self.errors: Counter[str] = Counter()
         self._cams: dict[str, CameraModel] = {}
         self._scene: list[SceneObject] = []
@@ -201,13 +204,22 @@ class PerceptionCore:
             stale.append("ceiling")
         if ceiling is not None:
             cam = self._camera(inp.ceiling_info)
-            blobs, stats = self.objects.detect(ceiling[0], ceiling[1], cam)
+            rgb, depth = ceiling
+            blobs, stats = self.objects.detect(rgb, depth, cam)
             scene = compose(blobs, cfg.objects)
+            if cfg.keep_occluded:
+                z = cam.rays[:, :, 2] * depth + np.float32(cam.t[2])
+                scene = self.memory.regions_fix(scene, cam, z, stats["table_z"], self._singles)
             ids = self.tracker.update([o.cls for o in scene], [o.position for o in scene])
             for o, i in zip(scene, ids, strict=True):
                 o.track_id = i
             live = [(t.track_id, t.cls, t.position) for t in self.tracker.tracks.values()]
             self.grasp.update(holding, primary_tip, scene, live)
+            if cfg.keep_occluded:
+                scene = self.memory.carry(
+                    scene, self.tracker, cam, depth, self.grasp.held_id, holding, primary_tip,
+                    stats["table_z"],
+                )
             membership(scene, cam)
             self._scene = scene
             self._light = lightmod.estimate(lightmod.brightness(stats, cfg.light.source), cfg.light)

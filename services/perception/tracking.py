@@ -34,6 +34,15 @@ class Tracker:
     def reset(self) -> None:
         self.tracks.clear()
 
+    def touch(self, track_id: int, position: np.ndarray | None = None) -> None:
+        """Keep a track alive this frame (seen otherwise: occluded or held), maybe moved."""
+        t = self.tracks.get(track_id)
+        if t is not None:
+            t.missed = 0
+            if position is not None:
+                t.moved = float(np.linalg.norm(position - t.position))
+                t.position = np.asarray(position, dtype=float)
+
     def update(self, classes: list[str], positions: list[np.ndarray]) -> list[int]:
         """Track id for each detection (same order)."""
         ids = [-1] * len(classes)

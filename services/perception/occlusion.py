@@ -1,0 +1,104 @@
+"""What the arm hides from the ceiling camera: objects kept while occluded.
+
+An object seen before and not detected now is kept (``pixels`` = 0, last known position)
+when something nearer to the camera covers where it was: the measured depth at its
+projection is more than ``occlusion_margin`` shorter than the object's own depth. If the
+table shows there instead, it is gone and its track ages out as usual. The object held by
+the primary gripper is carried with the gripper tip (so a piece released over the storage
+area is in storage at once, even while the hand still hides it). A single-instance region
+(storage area, assembly area, basket) that shows less than ``region_keep`` of its
+remembered area while part of its remembered hull is covered keeps its remembered extent.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import cv2
+import numpy as np
+
+from services.perception.detectors import PIECES, SceneObject
+from services.perception.objects import CameraModel
+from services.perception.tracking import Tracker
+
+
+def covered(cam: CameraModel, depth: np.ndarray, pos: np.ndarray, margin: float) -> bool | None:
+    """True if something is in front of ``pos``; None if ``pos`` is outside the image."""
+    u, v, d = cam.project(pos)
+    if d <= 0 or not (0 <= u < cam.width and 0 <= v < cam.height):
+        return None
+    x, y = int(u), int(v)
+    win = depth[max(0, y - 1) : y + 2, max(0, x - 1) : x + 2]
+    win = win[np.isfinite(win) & (win > 0)]
+    return bool(win.size and float(np.median(win)) < d - margin)
+
+
+class SceneMemory:
+    def __init__(self, margin: float = 0.03, region_keep: float = 0.8) -> None:
+        self.margin = margin
+        self.region_keep = region_keep
+        self.objects: dict[int, SceneObject] = {}
+        self.regions: dict[str, SceneObject] = {}
+
+    def regions_fix(self, scene: list[SceneObject], cam: CameraModel, z: np.ndarray, table_z: float,
+                    singles: set[str]) -> list[SceneObject]:
+        """Replace partly hidden single-instance regions by their remembered extent."""
+        out = []
+        present = {o.cls: o for o in scene if o.cls in singles}
+        for o in scene:
+            if o.cls not in singles:
+                out.append(o)
+        for cls in singles:
+            cur, old = present.get(cls), self.regions.get(cls)
+            use = cur
+            shrunk = old is not None and (cur is None or cur.blob.area < self.region_keep * old.blob.area)
+            if shrunk and self._hull_covered(old, z, table_z):
+                use = copy.copy(old)
+                use.pixels = 0 if cur is None else cur.pixels
+            if use is not None:
+                out.append(use)
+                if use is cur:
+                    self.regions[cls] = cur
+        return out
+
+    def _hull_covered(self, region: SceneObject, z: np.ndarray, table_z: float) -> bool:
+        hull = region.blob.hull
+        if hull is None:
+            return False
+        x, y, w, h = cv2.boundingRect(hull)
+        H, W = z.shape
+        x0, y0, x1, y1 = max(0, x), max(0, y), min(W, x + w), min(H, y + h)
+        if x1 <= x0 or y1 <= y0:
+            return False
+        mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
+        cv2.fillConvexPoly(mask, hull.reshape(-1, 2) - [x0, y0], 1)
+        above = (z[y0:y1, x0:x1] > table_z + self.margin) & (mask > 0)
+        return bool(above.sum() > 0.05 * max(1, mask.sum()))
+
+    def carry(self, scene: list[SceneObject], tracker: Tracker, cam: CameraModel, depth: np.ndarray,
+              held_id: int, holding: bool, tip: np.ndarray | None, table_z: float) -> list[SceneObject]:
+        """Add the remembered objects that are hidden (or held) to ``scene``; remember the result."""
+        seen = {o.track_id for o in scene}
+        out = list(scene)
+        for tid in list(tracker.tracks):
+            if tid in seen or tid not in self.objects:
+                continue
+            old = self.objects[tid]
+            if old.cls not in PIECES and old.cls not in ("button", "box"):
+                continue
+            if holding and tid == held_id and tip is not None:
+                o = copy.copy(old)
+                o.position = np.asarray(tip, dtype=float).copy()
+                o.support = table_z
+                o.pixels = 0
+                o.held = True
+                tracker.touch(tid, o.position)
+                out.append(o)
+            elif covered(cam, depth, old.position, self.margin):
+                o = copy.copy(old)
+                o.pixels = 0
+                o.held = False
+                tracker.touch(tid)
+                out.append(o)
+        self.objects = {o.track_id: o for o in out if o.track_id >= 0}
+        return out

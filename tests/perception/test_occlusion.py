@@ -1,0 +1,86 @@
+"""Objects hidden by the arm are kept; the held piece travels with the gripper tip."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from services.perception.config import Config
+from services.perception.percept import PerceptionCore
+from tests.perception.helpers import gripper, joints, perceive
+from tests.perception.scenes import CEILING, TABLE_Z, World
+from tests.perception.test_detectors import _reach
+
+ARM_RGB = (64, 64, 69)  # Baxter's dark grey links
+
+
+def _table(w: World, arm: bool, gone: bool = False) -> None:
+    w.area("storage_area", 0.55, -0.35)
+    w.assembled(0.55, -0.35)
+    if not gone:
+        w.brick("green_brick", 0.9, 0.1)
+    w.brick("orange_brick", 1.0, -0.1)
+    if arm:  # arm links 25 cm over the table, hiding the green brick and the stored piece
+        for x, y, half in ((0.9, 0.1, (0.06, 0.06)), (0.55, -0.35, (0.06, 0.06))):
+            cx, cy = _over(x, y, 0.25)
+            w.box("box", (*half, 0.02), (cx, cy, TABLE_Z + 0.25), rgb=ARM_RGB, truth=False)
+
+
+def _over(x: float, y: float, h: float) -> tuple[float, float]:
+    """Where a body h m over the table hides the table point (x, y) from the ceiling camera."""
+    ex, ey, ez = CEILING.eye
+    f = 1 - h / (ez - TABLE_Z)
+    return ex + (x - ex) * f, ey + (y - ey) * f
+
+
+def test_hidden_objects_are_kept_visible_ones_that_left_are_not(tmp_path: Path) -> None:
+    core = PerceptionCore(Config())
+    with World(tmp_path) as w:
+        _table(w, arm=False)
+        pc0, _ = perceive(w, core=core, k=0, head=False)
+    with World(tmp_path) as w:
+        _table(w, arm=True)
+        pc1, _ = perceive(w, core=core, k=1, head=False)
+    ids0 = {o.track_id: o.cls for o in pc0.objects}
+    ids1 = {o.track_id: o.cls for o in pc1.objects}
+    assert ids1 == ids0
+    hidden = [o for o in pc1.objects if o.pixels == 0]
+    assert {o.cls for o in hidden} >= {"green_brick", "assembled_piece"}
+    for k in ("bricks_on_table", "pieces_in_storage", "in_storage"):
+        assert pc1.scalars[k] == pc0.scalars[k], k
+    # the same arm, but the green brick was taken away where the table now shows: gone
+    with World(tmp_path) as w:
+        _table(w, arm=False, gone=True)
+        pc2, _ = perceive(w, core=core, k=2, head=False)
+    assert "green_brick" not in {o.cls for o in pc2.objects}
+    assert pc2.scalars["bricks_on_table"] == pc0.scalars["bricks_on_table"] - 1
+
+
+def test_fresh_perception_cannot_see_what_is_hidden(tmp_path: Path) -> None:
+    with World(tmp_path) as w:
+        _table(w, arm=True)
+        pc, _ = perceive(w, head=False)
+    assert "green_brick" not in {o.cls for o in pc.objects}
+
+
+def test_piece_released_over_storage_is_stored_while_the_hand_hides_it(tmp_path: Path) -> None:
+    q, tip = _reach()
+    core = PerceptionCore(Config())
+    js = joints(q)
+    kw = {"core": core, "head": False, "joints": js}
+    with World(tmp_path) as w:  # the piece under the open gripper, the storage area beside
+        w.area("storage_area", tip[0] - 0.2, tip[1])
+        w.assembled(tip[0], tip[1])
+        pc0, _ = perceive(w, k=0, grippers={"right": gripper(False)}, **kw)
+    assert pc0.scalars["assembled"] == 1.0 and pc0.scalars["in_storage"] == 0.0
+    with World(tmp_path) as w:  # grasped and lifted: hidden under the hand
+        w.area("storage_area", tip[0] - 0.2, tip[1])
+        pc1, _ = perceive(w, k=1, grippers={"right": gripper(True, 1)}, **kw)
+    assert pc1.scalars["assembled_in_gripper"] == 1.0 and pc1.scalars["assembled"] == 0.0
+    # the arm moved over the storage area (same joints here, the area moves under it) and opened
+    with World(tmp_path) as w:
+        w.area("storage_area", tip[0], tip[1])
+        w.box("box", (0.05, 0.05, 0.02), (tip[0], tip[1], tip[2] + 0.08), rgb=ARM_RGB, truth=False)
+        pc2, _ = perceive(w, k=2, grippers={"right": gripper(False, 2)}, **kw)
+    assert pc2.scalars["holding"] == 0.0
+    assert pc2.scalars["in_storage"] == 1.0 and pc2.scalars["pieces_in_storage"] == 1.0
+    assert pc2.scalars["assembled"] == 0.0
