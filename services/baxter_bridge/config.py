@@ -73,6 +73,7 @@ class BridgeConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     command_rate_hz: float = 20.0  # active joint targets are re-sent at this rate (Baxter
     # drops a joint command mode after 0.2 s without a command)
     watchdog_timeout: float = 5.0  # s without cmd/joints/<limb>: the limb holds its position
+    send_on_receive: bool = True  # forward a joint command at once (else at the next re-send)
     sides: list[Literal["left", "right"]] = msgspec.field(default_factory=lambda: ["left", "right"])
     joints: list[str] = msgspec.field(default_factory=lambda: list(ALL_JOINTS))  # published
     topics: Topics = msgspec.field(default_factory=Topics)

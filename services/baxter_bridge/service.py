@@ -88,6 +88,7 @@ class BaxterBridge(Service[BridgeConfig]):
         self.gripper_seq = 0
         self.calibrating: set[str] = set()
         self.counts: dict[str, int] = {}
+        self.send_lock = threading.Lock()  # commands go out from the Zenoh and the service threads
         self.ros = RosLink(c.rosbridge_url)
         self._wire_ros()
         bus.subscribe(CMD_JOINTS, self._on_joint_cmd, limb="*")
@@ -181,8 +182,11 @@ class BaxterBridge(Service[BridgeConfig]):
             self._count("rejected_cmd")
             self.log.warning("rejected %s (tick %d): %s", item.key, cmd.tick, exc)
             return
+        active = Active(cmd.mode, list(cmd.names), list(cmd.values), cmd.speed, self.now())
         with self.lock:
-            self.active[limb] = Active(cmd.mode, list(cmd.names), list(cmd.values), cmd.speed, self.now())
+            self.active[limb] = active
+        if self.config.send_on_receive and self.ros.connected:
+            self._send_limb(limb, active)
 
     def _on_gripper_cmd(self, item: Received[GripperCommand]) -> None:
         side = item.key.rsplit("/", 1)[-1]
@@ -281,20 +285,8 @@ class BaxterBridge(Service[BridgeConfig]):
         for limb in LIMB_JOINTS:
             with self.lock:
                 a = self.active[limb]
-            if a is None:
-                continue
-            if limb == "head":
-                if not a.sent:
-                    a.sent = self.ros.publish(
-                        c.topics.head_pan, convert.head_pan_command(a.values[0], a.speed, c.head_speed_ratio)
-                    )
-                continue
-            if self.speed_sent.get(limb) != a.speed and self.ros.publish(
-                c.topics.speed_ratio.format(side=limb), {"data": a.speed}
-            ):
-                self.speed_sent[limb] = a.speed
-            cmd = JointCommand(tick=self.tick, limb=limb, mode=a.mode, names=a.names, values=a.values)  # type: ignore[arg-type]
-            a.sent = self.ros.publish(c.topics.joint_command.format(side=limb), convert.joint_command(cmd)) or a.sent
+            if a is not None:
+                self._send_limb(limb, a)
         with self.lock:
             grips, self.pending_gripper = self.pending_gripper, []
             says, self.pending_say = self.pending_say, []
@@ -304,6 +296,23 @@ class BaxterBridge(Service[BridgeConfig]):
         for s in says:
             self.ros.publish(c.topics.say, {"data": s.text})
             self.log.info("say (%s): %s", s.kind, s.text)
+
+    def _send_limb(self, limb: str, a: Active) -> None:
+        """Send a limb's active target to the robot (the head once, the arms every time)."""
+        c = self.config
+        with self.send_lock:
+            if limb == "head":
+                if not a.sent:
+                    a.sent = self.ros.publish(
+                        c.topics.head_pan, convert.head_pan_command(a.values[0], a.speed, c.head_speed_ratio)
+                    )
+                return
+            if self.speed_sent.get(limb) != a.speed and self.ros.publish(
+                c.topics.speed_ratio.format(side=limb), {"data": a.speed}
+            ):
+                self.speed_sent[limb] = a.speed
+            cmd = JointCommand(tick=self.tick, limb=limb, mode=a.mode, names=a.names, values=a.values)  # type: ignore[arg-type]
+            a.sent = self.ros.publish(c.topics.joint_command.format(side=limb), convert.joint_command(cmd)) or a.sent
 
     def _send_gripper(self, side: str, body: dict[str, Any]) -> None:
         c = self.config

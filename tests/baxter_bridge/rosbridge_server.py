@@ -373,6 +373,7 @@ class RosbridgeServer:
             })
         self.clients: list[_Client] = []
         self.received: dict[str, list[dict[str, Any]]] = {}  # topic -> messages published by clients
+        self.received_at: dict[str, list[float]] = {}  # topic -> time.monotonic() of each arrival
         self.errors: list[str] = []  # status errors sent to clients
         self.ops: dict[str, int] = {}
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -513,6 +514,7 @@ class RosbridgeServer:
             raise ConversionError(f"Cannot infer topic type for topic {topic} as it is not yet advertised")
         body = convert_message(ros_type, msg.get("msg", {}))
         self.received.setdefault(topic, []).append(body)
+        self.received_at.setdefault(topic, []).append(time.monotonic())
         self._deliver_command(topic, body)
         await self.broadcast(topic, body, force=True)
 
