@@ -67,6 +67,7 @@ class BridgeConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
 
     rosbridge_url: str = "ws://localhost:9090"  # rosbridge_websocket on the robot's workstation
     connect_timeout: float = 10.0  # s to wait for rosbridge before logging and retrying
+    max_retry_delay: float = 5.0  # s, longest back-off between reconnection attempts
     tick_period: float = 1.0  # s (wall = robot time): the clock is published at this period
     sensor_rate_hz: float = 10.0  # joints, grippers and range on the bus (contract rate)
     stale_after: float = 1.0  # s: a ROS sensor older than this is not republished

@@ -21,12 +21,15 @@ log = logging.getLogger("baxter_bridge.ros")
 class RosLink:
     """One rosbridge websocket connection with its topics."""
 
-    def __init__(self, url: str) -> None:
+    def __init__(self, url: str, max_retry_delay: float = 5.0) -> None:
         self.url = url
         self._ready = threading.Event()
         self._topics: dict[str, roslibpy.Topic] = {}
         self.dropped = 0  # publishes not sent because the link was down
         self.ros = roslibpy.Ros(host=url)
+        # twisted's ReconnectingClientFactory backs off up to an hour by default; a robot link
+        # must come back within seconds of rosbridge coming back
+        self.ros.factory.maxDelay = max_retry_delay
         self.ros.on("ready", lambda _proto: self._ready.set())
         self.ros.on("close", lambda _proto: self._ready.clear())
         self._started = False

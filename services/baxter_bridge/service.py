@@ -89,7 +89,7 @@ class BaxterBridge(Service[BridgeConfig]):
         self.calibrating: set[str] = set()
         self.counts: dict[str, int] = {}
         self.send_lock = threading.Lock()  # commands go out from the Zenoh and the service threads
-        self.ros = RosLink(c.rosbridge_url)
+        self.ros = RosLink(c.rosbridge_url, c.max_retry_delay)
         self._wire_ros()
         bus.subscribe(CMD_JOINTS, self._on_joint_cmd, limb="*")
         bus.subscribe(CMD_GRIPPER, self._on_gripper_cmd, side="*")

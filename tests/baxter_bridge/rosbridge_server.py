@@ -396,10 +396,12 @@ class RosbridgeServer:
         return self
 
     def stop(self) -> None:
-        if self._loop and self._stop:
+        """Close the server and every connection (as a rosbridge that goes away). Idempotent."""
+        if self._loop and self._stop and not self._loop.is_closed():
             self._loop.call_soon_threadsafe(self._stop.set)
         if self._thread:
             self._thread.join(10)
+            self._thread = None
 
     def __enter__(self) -> RosbridgeServer:
         return self.start()

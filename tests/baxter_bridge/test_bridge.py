@@ -90,3 +90,35 @@ def test_bad_commands_are_rejected_and_the_bridge_lives(stack: Stack, server: Ro
     assert "bad payload on" in log and "motive/GripperCommand" in log, log[-2000:]
     assert "/robot/limb/right/joint_command" not in server.received  # nothing unsafe was sent
     assert stack.procs["baxter_bridge"].alive()
+
+
+def test_rosbridge_restart_sensors_stop_then_resume(stack: Stack) -> None:
+    with RosbridgeServer() as first:
+        port = first.port
+        start_bridge(stack, first)
+        with stack.bus("test") as bus:
+            joints = bus.latest(JOINTS)
+            assert joints.wait(10) is not None
+            first.stop()  # rosbridge goes away
+            time.sleep(2.5)  # > stale_after: the bridge stops republishing what it no longer gets
+            seq = joints.seq
+            assert joints.wait(1.5, after_seq=seq) is None, "stale joint states were republished"
+            # a command while the link is down is not queued for later
+            bus.publish(CMD_JOINTS, JointCommand(tick=0, limb="right", mode="position",
+                                                 names=["right_w2"], values=[0.1]), limb="right")
+            time.sleep(0.5)
+            with RosbridgeServer(port=port) as second:
+                assert joints.wait(30, after_seq=joints.seq) is not None, stack.procs["baxter_bridge"].log()[-3000:]
+                # re-subscribed and re-advertised: commands flow again (the one given while
+                # disconnected is re-sent as the limb's current target, not replayed stale)
+                bus.publish(CMD_JOINTS, JointCommand(tick=1, limb="right", mode="position",
+                                                     names=["right_w2"], values=[0.2]), limb="right")
+                deadline = time.monotonic() + 10
+                while time.monotonic() < deadline and not any(
+                    c["command"] == [0.2] for c in second.received.get("/robot/limb/right/joint_command", [])
+                ):
+                    time.sleep(0.1)
+                assert any(c["command"] == [0.2] for c in second.received["/robot/limb/right/joint_command"])
+    log = stack.procs["baxter_bridge"].log()
+    assert "connection lost" in log and "reconnected" in log, log[-3000:]
+    assert stack.procs["baxter_bridge"].alive()
