@@ -33,10 +33,12 @@ class SimService(Service[SimConfig]):
 
     def __init__(self, config: SimConfig, bus) -> None:  # noqa: ANN001
         super().__init__(config, bus)
-        try:
-            self.scenario = load_scenario(scenario_path(config.scenario))
-        except ScenarioError:
-            raise
+        self.scenario = load_scenario(scenario_path(config.scenario))
+        roles = {o.role for o in self.scenario.operators} | {"helper"}
+        unknown = set(config.operators or []) - roles
+        if unknown:
+            raise ScenarioError("config", "$.operators", f"roles {sorted(unknown)} not in scenario "
+                                f"{self.scenario.name!r} (has {sorted(roles - {'helper'})})")
         t0 = time.perf_counter()
         self.sim = Sim(config, self.scenario)
         self.log.info("scenario %s loaded (render %s, seed %d) in %.2f s", self.scenario.name,

@@ -86,6 +86,8 @@ class Sim:
             self.world.add(spec, x, y, self.rng.uniform(-spec.yaw_jitter, spec.yaw_jitter))
         self.bodies = {role: humans.build(c, role) for role in humans.BADGE_ID}
         self.ops = [operators.Operator(s, draw(self.rng, s.arrive)) for s in self.sc.operators]
+        if self.cfg.operators is not None:  # drawn first, so the seed gives the same times
+            self.ops = [o for o in self.ops if o.role in self.cfg.operators]
         self.helper = operators.Helper(self.sc.helper)
         self.timeline = Timeline.from_scenario(self.sc, self.rng)
         self.bricks_exhausted = False

@@ -195,3 +195,19 @@ def test_full_render_loads_meshes() -> None:
         assert len(frames) == 2 and frames[0][1].width == 320
     finally:
         sim.close()
+
+
+def test_operators_config_keeps_only_the_named_roles() -> None:
+    """The Fig. 9 sweep's scenarios: operators=[] / [verifier] / [collector] / both."""
+    sc = load_scenario(scenario_path("operational"))
+    arrivals = {}
+    for roles in (None, [], ["verifier"], ["collector"]):
+        sim = Sim(SimConfig(cameras=False, seed=5, operators=roles), sc)
+        try:
+            arrivals[str(roles)] = {o.role: o.arrive_tick for o in sim.ops}
+        finally:
+            sim.close()
+    assert set(arrivals["None"]) == {"verifier", "collector"}
+    assert arrivals["[]"] == {}
+    assert arrivals["['verifier']"] == {"verifier": arrivals["None"]["verifier"]}
+    assert arrivals["['collector']"] == {"collector": arrivals["None"]["collector"]}
