@@ -128,11 +128,11 @@ class RawPing:
         self.sub = self.session.declare_subscriber(keys.key(K.CMD_JOINTS, limb="left"),
                                                    lambda s: self.got.set())
 
-    def once(self, i: int) -> float:
+    def once(self, i: int, timeout: float = 2.0) -> float:
         self.got.clear()
         t0 = time.perf_counter()
         self.pub.put(self.payload)
-        if not self.got.wait(2.0):
+        if not self.got.wait(timeout):
             raise TimeoutError("raw pong did not answer")
         return time.perf_counter() - t0
 
@@ -152,12 +152,12 @@ class BusPing:
         self.pub = self.bus.publisher(K.CMD_JOINTS, limb="right")
         self.bus.subscribe(K.CMD_JOINTS, lambda r: self.got.set(), limb="left")
 
-    def once(self, i: int) -> float:
+    def once(self, i: int, timeout: float = 2.0) -> float:
         msg = self.msgs[i % len(self.msgs)]
         self.got.clear()
         t0 = time.perf_counter()
         self.pub.put(msg)
-        if not self.got.wait(2.0):
+        if not self.got.wait(timeout):
             raise TimeoutError("bus pong did not answer")
         return time.perf_counter() - t0
 
@@ -176,6 +176,15 @@ def rtt_interleaved(stack: Stack, zmode: str, n: int, warmup: int, block: int) -
     out: dict[str, list[float]] = {"raw": [], "bus": []}
     try:
         for p in pings.values():
+            # until both directions have routes (peers learn each other's subscriptions
+            # through the router's gossip, so the very first samples may go nowhere)
+            for attempt in range(50):
+                try:
+                    p.once(0, timeout=0.2)
+                    break
+                except TimeoutError:
+                    if attempt == 49:
+                        raise
             for i in range(warmup):
                 p.once(i)
         for b in range(max(1, n // block)):

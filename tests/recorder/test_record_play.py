@@ -105,3 +105,33 @@ def test_recorder_service_records_and_survives_bad_payloads(stack: Stack, tmp_pa
     assert "bad payload on" in log and "motive/Clock" in log and "rejected 2" in log
     msgs = wire_messages(out)
     assert [k.rsplit("/", 1)[-1] for k, _, _ in msgs] == ["clock"] * 7
+
+
+def test_play_loop_repeats_until_sigterm(stack: Stack, tmp_path: Path) -> None:
+    first, second = tmp_path / "first.mcap", tmp_path / "second.mcap"
+    start_record(stack, "rec1", first)
+    sent = _publish_sequence(stack)
+    assert stack.stop("rec1") == 0
+    start_record(stack, "rec2", second)
+    play = stack.start("play", [*MOTIVE, "play", str(first), "--loop", "--speed", "20"])
+    time.sleep(1.5)
+    assert play.alive()
+    assert stack.stop("play") == 0
+    assert stack.stop("rec2") == 0
+    log = play.log()
+    loops = int(log.split(" loop(s)")[0].rsplit("(", 1)[1])
+    assert loops >= 2, log
+    rec2 = [(k, p) for k, p, _ in wire_messages(second)]
+    assert rec2[: 2 * len(sent)] == sent * 2
+
+
+def test_record_duration_and_info_of_an_empty_recording(stack: Stack, tmp_path: Path) -> None:
+    out = tmp_path / "empty.mcap"
+    t0 = time.monotonic()
+    done = run_motive(stack, "record", "-o", str(out), "--duration", "1")
+    assert done.returncode == 0 and 0.9 < time.monotonic() - t0 < 15, done.stderr
+    assert "written 0" in done.stderr
+    info = run_motive(stack, "info", str(out))
+    assert info.returncode == 0 and "messages:    0" in info.stdout
+    missing = run_motive(stack, "info", str(tmp_path / "nope.mcap"))
+    assert missing.returncode == 2 and "nope.mcap" in missing.stderr
