@@ -14,8 +14,9 @@ cameras:
     image_type: sensor_msgs/CompressedImage
     info_topic: /cameras/head_camera/camera_info
     resize: [320, 240]
-    # optical frame in the base frame, head pan 0: looking forward (calibrate for your robot)
-    pose: {position: [0.06, 0.0, 0.69], orientation: [-0.5, 0.5, -0.5, 0.5]}
+    # optical frame in the base frame at head_pan 0 (the URDF's head camera; check yours)
+    pose: {position: [0.18839, 0.0, 0.74968], orientation: [-0.54286, 0.54286, -0.4531, 0.4531]}
+    follow_head_pan: true   # the pose above is at head_pan 0; it turns with the head
   - name: ceiling         # an RGB-D camera above the table (e.g. openni2_launch, depth registered)
     image_topic: /camera/rgb/image_raw/compressed
     image_type: sensor_msgs/CompressedImage

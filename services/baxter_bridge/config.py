@@ -28,8 +28,12 @@ class CameraSource(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     resize: list[int] = msgspec.field(default_factory=list)  # [width, height] on the bus; [] as is
     output: Literal["rgb8", "jpeg"] = "rgb8"  # Image.encoding on the bus
     jpeg_quality: int = 90
-    # the optical frame (z forward, x right, y down) in the base frame; static (calibrate it)
+    # the optical frame (z forward, x right, y down) in the base frame (calibrate it)
     pose: PoseConfig = msgspec.field(default_factory=PoseConfig)
+    # the camera pans with the head: ``pose`` is at head_pan 0 and turns about the base z axis
+    # through ``pan_pivot`` (x, y in m: Baxter's head_pan joint) by the reported head_pan
+    follow_head_pan: bool = False
+    pan_pivot: list[float] = msgspec.field(default_factory=lambda: [0.06, 0.0])
     # used when info_topic is "" or before the first CameraInfo arrives
     fx: float = 0.0
     fy: float = 0.0
@@ -38,13 +42,15 @@ class CameraSource(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
 
 
 def _head_camera() -> CameraSource:
-    # Baxter's head camera looking forward: optical z = base x, optical x = base -y, optical y = base -z
+    # Baxter's head camera at head_pan 0 (the URDF's head_camera_link position), looking forward
+    # and 10.3 degrees down: optical z = (cos, 0, -sin), optical x = base -y
     return CameraSource(
         name="head",
         image_topic="/cameras/head_camera/image",
         info_topic="/cameras/head_camera/camera_info",
         resize=[320, 240],
-        pose=PoseConfig(position=[0.06, 0.0, 0.69], orientation=[-0.5, 0.5, -0.5, 0.5]),
+        pose=PoseConfig(position=[0.18839, 0.0, 0.74968], orientation=[-0.54286, 0.54286, -0.4531, 0.4531]),
+        follow_head_pan=True,
     )
 
 
@@ -101,6 +107,11 @@ class BridgeConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
         for c in self.cameras:
             if c.resize and (len(c.resize) != 2 or min(c.resize) <= 0):
                 raise ValueError(f"camera {c.name}: resize must be [width, height] > 0")
+            if len(c.pose.position) != 3 or len(c.pose.orientation) != 4 or len(c.pan_pivot) != 2:
+                raise ValueError(f"camera {c.name}: pose needs position [x,y,z], orientation [x,y,z,w], "
+                                 f"pan_pivot [x,y]")
+            if abs(sum(q * q for q in c.pose.orientation) - 1.0) > 1e-3:
+                raise ValueError(f"camera {c.name}: orientation {c.pose.orientation} is not a unit quaternion")
         unknown = [j for j in self.joints if j not in ALL_JOINTS]
         if unknown:
             raise ValueError(f"unknown joints {unknown}; Baxter's are {ALL_JOINTS}")

@@ -202,6 +202,18 @@ def camera_intrinsics(msg: dict[str, Any]) -> tuple[int, int, float, float, floa
     return int(_get(msg, t, "width", int)), int(_get(msg, t, "height", int)), k[0], k[4], k[2], k[5]
 
 
+def panned_pose(src: CameraSource, head_pan: float) -> Pose:
+    """The camera pose turned about the base z axis through ``src.pan_pivot`` by ``head_pan``."""
+    c, s = math.cos(head_pan), math.sin(head_pan)
+    px, py = src.pan_pivot
+    x, y, z = src.pose.position
+    position = [px + c * (x - px) - s * (y - py), py + s * (x - px) + c * (y - py), z]
+    qx, qy, qz, qw = src.pose.orientation
+    hz, hw = math.sin(head_pan / 2), math.cos(head_pan / 2)  # rotation about z, then the camera's
+    orientation = [hw * qx - hz * qy, hw * qy + hz * qx, hw * qz + hz * qw, hw * qw - hz * qz]
+    return Pose(position=position, orientation=orientation)
+
+
 def camera_messages(
     src: CameraSource,
     rgb: np.ndarray,
@@ -209,8 +221,12 @@ def camera_messages(
     intrinsics: tuple[int, int, float, float, float, float] | None,
     tick: int,
     stamp: float,
+    head_pan: float | None = None,
 ) -> tuple[CameraInfo, Image]:
-    """Build the bus CameraInfo and Image of one frame, resized as configured."""
+    """Build the bus CameraInfo and Image of one frame, resized as configured.
+
+    ``head_pan`` (rad, the reported joint) turns the pose of a camera that follows the head.
+    """
     h0, w0 = rgb.shape[:2]
     if intrinsics is not None:
         iw, ih, fx, fy, cx, cy = intrinsics
@@ -238,7 +254,8 @@ def camera_messages(
         data, enc = np.ascontiguousarray(rgb, dtype=np.uint8).tobytes(), "rgb8"
     info = CameraInfo(
         tick=tick, stamp=stamp, camera=src.name, width=w, height=h, fx=fx, fy=fy, cx=cx, cy=cy,
-        pose=Pose(position=list(src.pose.position), orientation=list(src.pose.orientation)),
+        pose=panned_pose(src, head_pan) if src.follow_head_pan and head_pan is not None
+        else Pose(position=list(src.pose.position), orientation=list(src.pose.orientation)),
         has_depth=depth is not None,
     )
     image = Image(

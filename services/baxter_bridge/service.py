@@ -246,6 +246,7 @@ class BaxterBridge(Service[BridgeConfig]):
             with self.lock:
                 img, info, depth = cam.image.msg, cam.info.msg, cam.depth.msg
                 img_at = cam.image.at
+                pan = self.joint_values.get("head_pan", (None,))[0]
             if img is None or self.now() - img_at > max(c.stale_after, 2 * c.tick_period):
                 continue
             try:
@@ -253,7 +254,7 @@ class BaxterBridge(Service[BridgeConfig]):
                     cam.intrinsics = convert.camera_intrinsics(info)
                 rgb = convert.image_array(img, cam.src.image_type)
                 d = convert.depth_array(depth) if depth is not None else None
-                info_msg, image_msg = convert.camera_messages(cam.src, rgb, d, cam.intrinsics, k, stamp)
+                info_msg, image_msg = convert.camera_messages(cam.src, rgb, d, cam.intrinsics, k, stamp, pan)
             except convert.RosMessageError as exc:
                 self._count("bad_ros")
                 self.log.warning("rejected camera %s: %s", cam.src.name, exc)

@@ -8,7 +8,8 @@ cameras:
     image_topic: /cameras/head_camera/image
     info_topic: /cameras/head_camera/camera_info
     resize: [320, 240]
-    pose: {position: [0.06, 0.0, 0.69], orientation: [-0.5, 0.5, -0.5, 0.5]}
+    pose: {position: [0.18839, 0.0, 0.74968], orientation: [-0.54286, 0.54286, -0.4531, 0.4531]}
+    follow_head_pan: true   # the pose above is at head_pan 0; it turns with the head
   - name: ceiling
     image_topic: /ceiling_camera/rgb/image_raw/compressed
     image_type: sensor_msgs/CompressedImage

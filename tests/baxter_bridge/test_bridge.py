@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from motive.keys import CMD_GRIPPER, CMD_JOINTS, CMD_SAY, JOINTS
+from motive.keys import CAMERA_INFO, CMD_GRIPPER, CMD_JOINTS, CMD_SAY, JOINTS
 from motive.messages import GripperCommand, JointCommand, SayCommand
 from motive.testing import Stack
 from tests.baxter_bridge.rosbridge_server import RosbridgeServer
@@ -84,6 +84,17 @@ def test_bad_commands_are_rejected_and_the_bridge_lives(stack: Stack, server: Ro
         deadline = time.monotonic() + 10
         while time.monotonic() < deadline and not server.baxter.said:
             time.sleep(0.1)
+        # the head pans, and the head camera's pose on the bus turns with it
+        info = bus.latest(CAMERA_INFO, camera="head")
+        bus.publish(CMD_JOINTS, JointCommand(tick=0, limb="head", mode="position",
+                                             names=["head_pan"], values=[0.5]), limb="head")
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline:
+            msg = info.wait(2.0, after_seq=info.seq)
+            if msg is not None and msg.pose.position[1] > 0.05:
+                break
+        assert 0.1 < server.baxter.head_pan <= 0.5 + 1e-6  # on its way to the target
+        assert msg is not None and msg.pose.position[1] > 0.05, msg
     log = stack.procs["baxter_bridge"].log()
     assert server.baxter.said == ["could you bring more bricks?"]
     assert "outside limits" in log and "on the key of limb 'right'" in log, log[-2000:]

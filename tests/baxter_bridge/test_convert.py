@@ -112,3 +112,31 @@ def test_config_errors_name_the_field():
         cfgmod.convert({"joints": ["torso_t0"]}, BridgeConfig, "bridge.yaml")
     cfg = cfgmod.load(Path(__file__).with_name("bridge_test.yaml"), BridgeConfig)
     assert [c.name for c in cfg.cameras] == ["head", "ceiling"]
+
+
+def _rot(q):
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def test_head_camera_pose_follows_head_pan():
+    src = BridgeConfig().cameras[0]
+    assert src.name == "head" and src.follow_head_pan
+    r0 = _rot(src.pose.orientation)
+    assert r0[:, 2] @ [1, 0, 0] > 0.98 and r0[:, 2][2] < 0  # looks forward, a little down
+    assert r0[:, 0] @ [0, -1, 0] > 0.999  # image x to the robot's right
+    pan = 0.5
+    p = convert.panned_pose(src, pan)
+    r = _rot(p.orientation)
+    # the optical axis turned by +0.5 rad about z (to the robot's left), the position about the pivot
+    assert np.degrees(np.arctan2(r[1, 2], r[0, 2])) == pytest.approx(np.degrees(pan), abs=1e-3)
+    radius = np.hypot(src.pose.position[0] - 0.06, src.pose.position[1])
+    assert np.hypot(p.position[0] - 0.06, p.position[1]) == pytest.approx(radius)
+    assert p.position[1] > 0 and p.position[2] == src.pose.position[2]
+    rgb = np.zeros((240, 320, 3), np.uint8)
+    info, _ = convert.camera_messages(src, rgb, None, None, 1, 1.0, head_pan=pan)
+    assert info.pose.position == pytest.approx(p.position)
