@@ -119,6 +119,7 @@ class Config(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     width: int = 320  # expected image width (0: any)
     height: int = 240  # expected image height (0: any)
     wait_timeout: float = 0.5  # s wall, how long a tick waits for sensors stamped with it
+    cv_threads: int = 1  # OpenCV worker threads (1: the pipeline runs on one core)
     stale_ticks: int = 2  # a source older than this many ticks is stale
     far: float = 10.0  # m, focus_distance when nothing is in focus
     held_radius: float = 0.08  # m, an object this close to a closed, holding tip is in the gripper

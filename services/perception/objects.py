@@ -164,6 +164,7 @@ class ObjectDetector:
         )
         # classes whose pixels count as a support surface around a blob (with the table)
         self._support_classes = [n for n, c in cfg.classes.items() if c.flat or n == "basket"]
+        self.last_z: np.ndarray | None = None  # base-frame height per pixel of the last frame
 
     def detect(
         self, rgb: np.ndarray, depth: np.ndarray, cam: CameraModel
@@ -173,6 +174,7 @@ class ObjectDetector:
         masks, bg, val = self.seg.masks(rgb)
         t = cam.t.astype(np.float32)
         z = cam.rays[:, :, 2] * depth + t[2]  # base-frame height of every pixel
+        self.last_z = z
         valid = (depth > 0) & np.isfinite(depth)
         # frame statistics on a 1/16 subsample (the medians of 77k pixels cost a millisecond)
         zs_, bs_, vs_ = z[::4, ::4], (bg[::4, ::4] > 0) & valid[::4, ::4], val[::4, ::4]

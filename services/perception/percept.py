@@ -208,7 +208,7 @@ class PerceptionCore:
             blobs, stats = self.objects.detect(rgb, depth, cam)
             scene = compose(blobs, cfg.objects)
             if cfg.keep_occluded:
-                z = cam.rays[:, :, 2] * depth + np.float32(cam.t[2])
+                z = self.objects.last_z
                 scene = self.memory.regions_fix(scene, cam, z, stats["table_z"], self._singles)
             ids = self.tracker.update([o.cls for o in scene], [o.position for o in scene])
             for o, i in zip(scene, ids, strict=True):

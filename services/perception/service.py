@@ -18,6 +18,8 @@ import threading
 import time
 from collections import Counter
 
+import cv2
+
 from motive.bus import Latest, Received
 from motive.keys import CAMERA_IMAGE, CAMERA_INFO, CLOCK, GRIPPER, JOINTS, PERCEPT, RANGE
 from motive.messages import Clock
@@ -35,6 +37,7 @@ class PerceptionService(Service[Config]):
     def __init__(self, config: Config, bus) -> None:
         super().__init__(config, bus)
         cfg = config
+        cv2.setNumThreads(cfg.cv_threads)
         self.core = PerceptionCore(cfg)
         self.clock = bus.inbox(CLOCK, maxsize=64)
         self.src: dict[str, Latest] = {
