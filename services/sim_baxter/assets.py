@@ -41,19 +41,38 @@ _FAST_RGBA = {"default": "0.25 0.25 0.27 1", "red": "0.62 0.10 0.10 1"}
 _RED_LINKS = ("upper_shoulder", "lower_shoulder", "upper_elbow", "lower_elbow", "upper_forearm", "head", "screen")
 
 
+URDF_VERSION = "v2"  # bump when the rewrite changes (cache key)
+# The electric gripper's fingers sit in a wider slot than the URDF's (the real gripper's
+# fingers can be mounted in several slots): each finger's joint origin moves outwards by
+# FINGER_SLOT_SHIFT, so the open tip gap is 0.060 m instead of 0.048 m (robot.py sets the
+# closed stop so that the closed tip gap stays 0.024 m).
+FINGER_SLOT_SHIFT = 0.006
+
+
+def _widen_fingers(robot: ET.Element) -> None:
+    for joint in robot.findall("joint"):  # not the <joint> refs inside <transmission>
+        name = joint.get("name", "")
+        if not name.endswith(("_gripper_l_finger_joint", "_gripper_r_finger_joint")):
+            continue
+        origin = joint.find("origin")
+        xyz = [float(v) for v in origin.get("xyz", "0 0 0").split()]
+        xyz[1] += FINGER_SLOT_SHIFT if name.endswith("_l_finger_joint") else -FINGER_SLOT_SHIFT
+        origin.set("xyz", " ".join(f"{v:.6g}" for v in xyz))
+
+
 def baxter_urdf(render: str) -> Path:
     """Path of the rewritten Baxter URDF; ``render`` "full" keeps the DAE visuals,
     "fast" replaces each link's visuals by its collision shapes (5x cheaper to render)."""
     if render not in ("fast", "full"):
         raise ValueError(f"render must be 'fast' or 'full', not {render!r}")
     root = baxter_description()
-    out = cache_dir() / f"baxter_{render}.urdf"
+    out = cache_dir() / f"baxter_{render}_{URDF_VERSION}.urdf"
     src = root / "urdf" / "baxter.urdf"
     if out.exists() and out.stat().st_mtime >= src.stat().st_mtime:
         return out
-    text = _rewrite(src.read_text(), root)
+    tree = ET.ElementTree(ET.fromstring(_rewrite(src.read_text(), root)))
+    _widen_fingers(tree.getroot())
     if render == "fast":
-        tree = ET.ElementTree(ET.fromstring(text))
         for link in tree.getroot().iter("link"):
             for vis in link.findall("visual"):
                 link.remove(vis)
@@ -66,7 +85,7 @@ def baxter_urdf(render: str) -> Path:
                         vis.append(child)
                 mat = ET.SubElement(vis, "material", name=f"fast_{name}_{i}")
                 ET.SubElement(mat, "color", rgba=rgba)
-        text = ET.tostring(tree.getroot(), encoding="unicode")
+    text = ET.tostring(tree.getroot(), encoding="unicode")
     tmp = out.with_suffix(f".tmp{os.getpid()}")
     tmp.write_text(text)
     tmp.replace(out)

@@ -2,9 +2,9 @@
 when the gripper is closing, both fingers touch the same piece and that piece is
 graspable by size; released when the gripper opens.
 
-The finger tips' gap is 0.024 m closed and 0.048 m open (robot.FINGER_CLOSED): an object
-narrower than 0.024 m is never touched by both fingers and slips; one wider than 0.048 m
-does not get between the tips.
+The finger tips' gap is 0.026 m closed and 0.058 m open (robot.FINGER_CLOSED): an object
+narrower than 0.026 m is never touched by both fingers and slips; one wider than 0.056 m
+is not graspable.
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ import pybullet as p
 from services.sim_baxter.robot import Robot
 from services.sim_baxter.world import World
 
-MIN_WIDTH = 0.026  # m: narrowest object that can be grasped (closed gap 0.024 m)
-MAX_WIDTH = 0.048  # m: widest (open tip gap)
+MIN_WIDTH = 0.028  # m: narrowest object that can be grasped (closed tip gap 0.026 m)
+MAX_WIDTH = 0.056  # m: widest (open tip gap 0.058 m)
 
 
 @dataclass

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet as p
 
-from services.sim_baxter.assets import baxter_urdf
+from services.sim_baxter.assets import FINGER_SLOT_SHIFT, baxter_urdf
 
 LIMBS = ("right", "left", "head")
 ARM_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
@@ -29,11 +29,13 @@ HOME = {
 }
 FINGER_OPEN = 0.020833  # m, each finger's travel (URDF limit)
 # Closed stop of each finger (software limit, like the real gripper's calibrated closed
-# position): the tips' gap is then 0.024 m closed .. 0.048 m open (pads 0.036 .. 0.060 m),
-# so an object narrower than 0.024 m is never pinched: it slips.
-FINGER_CLOSED = 0.00875
+# position), with the fingers in the wider slot (assets.FINGER_SLOT_SHIFT). Measured by ray
+# casts (tests/sim_baxter/test_world.py): the gap between the finger tips is 0.026 m closed
+# .. 0.058 m open, between the pads 0.040 .. 0.072 m, so an object narrower than 0.026 m is
+# never pinched: it slips.
+FINGER_CLOSED = 0.01075 - FINGER_SLOT_SHIFT
 PAD_START = 0.02 + 0.0083  # m along the approach axis from the gripper base to the pads
-PAD_END = 0.02 + 0.1127 + 0.02  # m: the finger tips
+PAD_END = 0.136  # m: the end of the finger tips
 
 
 class CommandRejected(ValueError):

@@ -285,7 +285,7 @@ class Sim:
                 humans.place(self.cid, body, op is not None, bool(op and op.thumbs_up))
 
     # --- bricks: supply, basket ---------------------------------------------------
-    def _free_spot(self, center: list[float], size: list[float], clearance: float = 0.065) -> tuple[float, float] | None:
+    def _free_spot(self, center: list[float], size: list[float], clearance: float = 0.08) -> tuple[float, float] | None:
         others = [p.getBasePositionAndOrientation(o.body, physicsClientId=self.cid)[0]
                   for o in self.world.objects.values() if o.cls not in ("storage_area", "assembly_area")]
         for _ in range(30):

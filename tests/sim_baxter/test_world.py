@@ -211,3 +211,32 @@ def test_operators_config_keeps_only_the_named_roles() -> None:
     assert arrivals["[]"] == {}
     assert arrivals["['verifier']"] == {"verifier": arrivals["None"]["verifier"]}
     assert arrivals["['collector']"] == {"collector": arrivals["None"]["collector"]}
+
+
+def test_finger_gaps_by_ray_casts() -> None:
+    """The gripper geometry documented in contract "The experiment world", measured."""
+    sim = Sim(SimConfig(cameras=False), load_scenario(scenario_path("bootstrap")))
+    r = sim.robot
+
+    def gap(depth: float) -> float:
+        base, ax, cl = r.gripper_axis("right")
+        c = base + ax * depth
+        total = 0.0
+        for sgn in (1, -1):
+            hit = p.rayTest(c.tolist(), (c + sgn * cl * 0.1).tolist(), physicsClientId=sim.cid)[0]
+            assert hit[0] == r.body
+            total += hit[2] * 0.1
+        return total
+
+    try:
+        got = {}
+        for opening in (0.0, 1.0):
+            r.gripper("right", opening)
+            for _ in range(10):
+                sim.sample()
+            assert abs(r.opening("right") - opening) < 0.02
+            got[opening] = (gap(0.08), gap(0.12))  # (pads, tips)
+        assert abs(got[0.0][1] - 0.026) < 0.001 and abs(got[1.0][1] - 0.058) < 0.001, got
+        assert abs(got[0.0][0] - 0.040) < 0.001 and abs(got[1.0][0] - 0.072) < 0.001, got
+    finally:
+        sim.close()
