@@ -136,7 +136,7 @@ def bench_bus(stack, graph_file: Path, sets: list[str], seq: list[Percept], warm
     for s in sets:
         args += ["--set", s]
     stack.start_service("motivation", *args, name=name)
-    stack.wait_alive([name], timeout=120)
+    stack.wait_alive(["motivation"], timeout=120)
     got: dict[int, float] = {}
     cond = threading.Condition()
     size = [0]

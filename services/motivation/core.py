@@ -97,8 +97,7 @@ class Motivation:
         self.motion = ObjectMotion()
         self.prev_env: dict[str, Any] | None = None
         self.prev_achieved: dict[str, bool] = {}
-        self.graph.prev_status = {}
-        self.graph._dirty = True
+        self.graph.forget_steps()
         self.last_tick: int | None = None
         self.selected_before = ""
         self.learner.reset()
@@ -170,21 +169,18 @@ class Motivation:
         else:
             changed = {k for k, v in env.items() if k not in prev or prev[k] != v}
             changed |= {k for k in prev if k not in env}
-        prev_status = self.graph.prev_status
-        statuses, sel = self.graph.step(weighted, env, prev, changed)
+        view, sel = self.graph.step(weighted, env, prev, changed)
         # 4. events: goals reached, drives reduced
         events: list[MotivationEvent] = []
-        rising = [
-            s.id for s in statuses if s.achieved and prev_status.get(s.id) is not None
-            and not prev_status[s.id].achieved
-        ]
-        for gid in rising:
-            s = next(x for x in statuses if x.id == gid)
+        rising_idx = view.rising()
+        rising = [view.ids[i] for i in rising_idx]
+        for i in rising_idx:
+            gid = view.ids[i]
             events.append(
                 MotivationEvent(
-                    tick=tick, kind="goal_achieved", goal_id=gid, drive=s.drive,
+                    tick=tick, kind="goal_achieved", goal_id=gid, drive=view.status(i).drive,
                     detail={"pursued": float(gid == self.selected_before),
-                            "activation": round(prev_status[gid].activation, 6)},
+                            "activation": round(float(view.prev_act[i]), 6)},
                 )
             )
         reduced = [v.name for v in values if v.reduced]
@@ -209,8 +205,10 @@ class Motivation:
                                 drive=self.cfg.effectance.drive,
                                 detail={"predicate": g.predicate, "error": round(err, 6)})
             )
-        achieved_now = {s.id for s in statuses if s.achieved}
-        vg = self.effectance.detect(tick, env, prev, err, achieved_now)
+        vg = self.effectance.detect(
+            tick, env, prev, err,
+            lambda gid: gid in view.index and bool(view.achieved[view.index[gid]]),
+        )
         if vg is not None and self.cfg.effectance.drive in self.spec.drives:
             edge = Edge(src=self.cfg.effectance.drive, dst=vg.id, src_kind="drive",
                         origin="learned", evidence=1)
@@ -223,8 +221,7 @@ class Motivation:
                 )
         # 6. learning
         for item in self.learner.step(
-            tick, self.graph, statuses, prev_status, rising, reduced, self.selected_before,
-            env, prev,
+            tick, self.graph, view, rising, reduced, self.selected_before, env, prev,
         ):
             if item.goal is not None and not self._add_goal(item.goal):
                 continue
@@ -238,7 +235,7 @@ class Motivation:
                                 detail=dict(item.detail))
             )
         # the state of this step
-        state = self._state(tick, values, statuses, sel, errors)
+        state = self._state(tick, values, view, sel, errors)
         self.prev_env = env
         self.last_tick = tick
         self.selected_before = sel.goal
@@ -251,34 +248,37 @@ class Motivation:
                     log.warning("tick %d: %s", tick, e)
         return StepResult(state, events, writes, errors)
 
-    def _state(self, tick: int, values: list[Any], statuses: list[Any], sel: Any,
+    def _state(self, tick: int, values: list[Any], view: Any, sel: Any,
                errors: list[str]) -> MotivationState:
         drives = [
             DriveState(name=v.name, kind=v.kind, raw=v.raw, coefficient=v.coefficient,
                        weighted=v.weighted, satiated=v.satiated)
             for v in values
         ]
-        act = np.fromiter((s.activation for s in statuses), dtype=np.float64, count=len(statuses))
-        order = self.graph.ranking(act).tolist()
         k = self.cfg.max_reported_goals
-        picked = order[:k] if k > 0 else order
-        if sel.goal and k > 0 and all(statuses[i].id != sel.goal for i in picked):
-            picked.append(next(i for i in order if statuses[i].id == sel.goal))
-        goals = [
-            GoalActivation(
-                goal_id=statuses[i].id, activation=statuses[i].activation,
-                available=statuses[i].available, inhibited_reason=statuses[i].reason,
-                drive=statuses[i].drive,
+        order = self.graph.ranking(view.act)
+        picked = order[:k].tolist() if k > 0 else order.tolist()
+        if sel.goal and k > 0:
+            si = view.index[sel.goal]
+            if si not in picked:
+                picked.append(si)
+        goals = []
+        for i in picked:
+            st = view.status(i)
+            goals.append(
+                GoalActivation(goal_id=st.id, activation=st.activation, available=st.available,
+                               inhibited_reason=st.reason, drive=st.drive)
             )
-            for i in picked
-        ]
+        achieved = np.flatnonzero(view.achieved)
+        if k > 0:
+            achieved = achieved[:k]
         reason = sel.reason
         if errors:
             reason += "; errors: " + "; ".join(errors[:3])
         return MotivationState(
             tick=tick, drives=drives, goals=goals, selected_goal=sel.goal,
             selected_drive=sel.drive, reason=reason,
-            achieved=sorted(s.id for s in statuses if s.achieved),
+            achieved=[view.ids[i] for i in achieved],
         )
 
 

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import threading
 from collections import deque
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -145,7 +145,7 @@ class Effectance:
         env: Mapping[str, Any],
         prev: Mapping[str, Any] | None,
         error: float,
-        achieved_now: set[str],
+        achieved: Callable[[str], bool],
     ) -> Goal | None:
         """A new virtual goal if an unpredicted effect happened here and no goal covers it."""
         if error <= self.cfg.effect_error or len(self.active) >= self.cfg.max_active:
@@ -157,7 +157,7 @@ class Effectance:
             except ExprError:
                 continue
             # an unretired virtual goal already describes this point: nothing new
-            if any(gid in achieved_now for gid in self.active):
+            if any(achieved(gid) for gid in self.active):
                 return None
             try:
                 values = _Env(env)

@@ -46,10 +46,21 @@ class GraphError(ValueError):
     """A goal or edge that cannot be added (bad expression, unknown node, a cycle)."""
 
 
-def _uses_history(node: Node) -> bool:
+def _walk_history(node: Node) -> bool:
     if node.kind == "call" and node.value in ("prev", "delta"):
         return True
-    return any(_uses_history(a) for a in node.args)
+    return any(_walk_history(a) for a in node.args)
+
+
+_HISTORY: dict[str, bool] = {}
+
+
+def _uses_history(e: Expr) -> bool:
+    """Does ``e`` read prev()/delta() (so it must be evaluated every step)?"""
+    h = _HISTORY.get(e.source)
+    if h is None:
+        h = _HISTORY[e.source] = _walk_history(e.ast)
+    return h
 
 
 @dataclass
@@ -79,6 +90,50 @@ class GoalStatus:
         return self.context_ok and not self.achieved
 
 
+class StepView:
+    """The goals after a step, as arrays aligned with ``ids`` (sorted goal ids)."""
+
+    def __init__(self, graph: DriveGoalGraph, act: np.ndarray, drive: np.ndarray) -> None:
+        self.ids = graph.ids
+        self.index = graph.index
+        self.act = act
+        self.drive = drive
+        self.achieved = graph._achieved.copy()
+        self.ok = graph._ok.copy()
+        self.reasons = list(graph._reasons)
+        self.known_prev = graph._known_prev
+        self.prev_achieved = graph._prev_achieved
+        self.prev_ok = graph._prev_ok
+        self.prev_act = graph._prev_act
+        self.drive_names = graph.drive_names
+
+    @property
+    def available(self) -> np.ndarray:
+        return self.ok & ~self.achieved
+
+    def status(self, i: int) -> GoalStatus:
+        reason = self.reasons[i]
+        if not reason and self.achieved[i]:
+            reason = "already achieved (its predicate holds)"
+        d = int(self.drive[i])
+        return GoalStatus(
+            id=self.ids[i], activation=float(self.act[i]),
+            drive=self.drive_names[d] if d >= 0 else "", achieved=bool(self.achieved[i]),
+            context_ok=bool(self.ok[i]), reason=reason,
+        )
+
+    def statuses(self) -> list[GoalStatus]:
+        return [self.status(i) for i in range(len(self.ids))]
+
+    def rising(self) -> list[int]:
+        """Goals whose predicate has just come to hold (known at the previous step)."""
+        return np.flatnonzero(self.achieved & ~self.prev_achieved & self.known_prev).tolist()
+
+    def unlocked(self) -> list[int]:
+        """Goals whose context has just come to hold and that are not achieved."""
+        return np.flatnonzero(self.ok & ~self.prev_ok & ~self.achieved & self.known_prev).tolist()
+
+
 @dataclass
 class Selection:
     goal: str  # "" if none
@@ -104,7 +159,7 @@ class _ExprTable:
         self.exprs.append(e)
         self.values.append(False)
         self.errors.append("")
-        if _uses_history(e.ast):
+        if _uses_history(e):
             self.history.append(i)
         for n in e.names:
             self.by_name.setdefault(n, []).append(i)
@@ -120,19 +175,20 @@ class _ExprTable:
 
     def evaluate(
         self, env: Mapping[str, Any], prev: Mapping[str, Any] | None, changed: set[str] | None
-    ) -> int:
-        """Re-evaluate what ``changed`` names affect (everything if None); returns the count."""
+    ) -> list[int] | None:
+        """Re-evaluate what ``changed`` names affect; returns those indices (None: all were)."""
         if changed is None or self.fresh:
             for i in range(len(self.exprs)):
                 self._eval(i, env, prev)
             self.fresh = False
-            return len(self.exprs)
+            return None
         dirty: set[int] = set(self.history)
         for n in changed:
             dirty.update(self.by_name.get(n, ()))
-        for i in dirty:
+        out = sorted(dirty)
+        for i in out:
             self._eval(i, env, prev)
-        return len(dirty)
+        return out
 
 
 class DriveGoalGraph:
@@ -153,8 +209,16 @@ class DriveGoalGraph:
         self.min_evidence = min_evidence
         self.goals: dict[str, GoalNode] = {}
         self.edges: dict[tuple[str, str], Edge] = {}
+        self._kids: dict[str, set[str]] = {}  # goal -> sub-goals (every goal edge)
+        self._pars: dict[str, set[str]] = {}  # goal -> parent goals
         self._dirty = True
-        self.prev_status: dict[str, GoalStatus] = {}
+        self._last: dict[str, tuple[bool, bool, float]] = {}  # id -> achieved, ok, activation
+        self.ids: list[str] = []
+
+    def forget_steps(self) -> None:
+        """Forget the previous step (a new run): no rising edges on the next step."""
+        self._last = {}
+        self._dirty = True
 
     # --- building ----------------------------------------------------------------------
     def add_goal(self, goal: Goal) -> bool:
@@ -181,31 +245,79 @@ class DriveGoalGraph:
                 raise GraphError(f"edge {edge.src}->{edge.dst}: a self-loop")
             if self.reaches(edge.dst, edge.src):
                 raise GraphError(f"edge {edge.src}->{edge.dst} would close a cycle")
+            self._kids.setdefault(edge.src, set()).add(edge.dst)
+            self._pars.setdefault(edge.dst, set()).add(edge.src)
         self.edges[key] = edge
         self._dirty = True
         return True
 
     def remove_edge(self, src: str, dst: str) -> bool:
-        if self.edges.pop((src, dst), None) is None:
+        e = self.edges.pop((src, dst), None)
+        if e is None:
             return False
+        if e.src_kind == "goal":
+            self._kids.get(src, set()).discard(dst)
+            self._pars.get(dst, set()).discard(src)
         self._dirty = True
         return True
 
     def children(self, gid: str) -> list[str]:
-        return [d for (s, d), e in self.edges.items() if s == gid and e.src_kind == "goal"]
+        return sorted(self._kids.get(gid, ()))
+
+    def descendants(self, a: str) -> set[str]:
+        """Goals below ``a`` along goal -> sub-goal edges (not ``a`` itself)."""
+        return self._closure(a, self._kids)
+
+    def ancestors(self, a: str) -> set[str]:
+        """Goals above ``a`` (not ``a`` itself)."""
+        return self._closure(a, self._pars)
+
+    @staticmethod
+    def _closure(a: str, adj: dict[str, set[str]]) -> set[str]:
+        seen: set[str] = set()
+        todo = [a]
+        while todo:
+            for k in adj.get(todo.pop(), ()):
+                if k not in seen:
+                    seen.add(k)
+                    todo.append(k)
+        return seen
+
+    def deepest(self, goals: Iterable[str]) -> list[str]:
+        """The goals of ``goals`` none of whose descendants is in ``goals`` (O(edges))."""
+        u = set(goals)
+        memo: dict[str, bool] = {}
+
+        def has_u_below(g: str) -> bool:
+            stack = [(g, iter(sorted(self._kids.get(g, ()))))]
+            path = {g}
+            while stack:
+                node, it = stack[-1]
+                child = next(it, None)
+                if child is None:
+                    stack.pop()
+                    path.discard(node)
+                    memo.setdefault(node, False)
+                    continue
+                if child in u or memo.get(child):
+                    for n, _ in stack:
+                        memo[n] = True
+                    return True
+                if child not in memo and child not in path:
+                    stack.append((child, iter(sorted(self._kids.get(child, ())))))
+                    path.add(child)
+            return memo.get(g, False)
+
+        return [b for b in sorted(u) if not has_u_below(b)]
 
     def reaches(self, a: str, b: str) -> bool:
         """Is ``b`` reachable from goal ``a`` along goal->goal edges (a == b counts)?"""
         if a == b:
             return True
-        kids: dict[str, list[str]] = {}
-        for (s, d), e in self.edges.items():
-            if e.src_kind == "goal":
-                kids.setdefault(s, []).append(d)
         seen = {a}
         todo = [a]
         while todo:
-            for k in kids.get(todo.pop(), ()):
+            for k in self._kids.get(todo.pop(), ()):
                 if k == b:
                     return True
                 if k not in seen:
@@ -219,15 +331,23 @@ class DriveGoalGraph:
 
     def drive_goals(self, drive: str) -> set[str]:
         """Goals that receive activation from ``drive`` (directly or through sub-goals)."""
-        out: set[str] = set()
-        todo = [d for (s, d), e in self.edges.items() if s == drive and e.src_kind == "drive"]
-        while todo:
-            g = todo.pop()
-            if g in out:
-                continue
-            out.add(g)
-            todo.extend(self.children(g))
-        return out
+        self.ensure_compiled()
+        j = self.drive_index.get(drive)
+        if j is None:
+            return set()
+        cached = self._drive_goals.get(drive)
+        if cached is None:
+            cached = {self.ids[i] for i in np.flatnonzero(self._reach[:, j])}
+            self._drive_goals[drive] = cached
+        return cached
+
+    def goal_drives(self, gid: str) -> set[str]:
+        """Drives whose activation can reach goal ``gid`` (structurally)."""
+        self.ensure_compiled()
+        i = self.index.get(gid)
+        if i is None:
+            return set()
+        return {self.drive_names[j] for j in np.flatnonzero(self._reach[i])}
 
     # --- compiled form -------------------------------------------------------------------
     def _compile(self) -> None:
@@ -260,13 +380,13 @@ class DriveGoalGraph:
         self.d_src = np.array(dsrc, dtype=np.int64)
         self.d_dst = np.array(ddst, dtype=np.int64)
         self.d_w = np.array(dw, dtype=np.float64)
-        # goal edges grouped by the topological level of their source
+        # goal edges grouped by the topological level of their source (Kahn's algorithm)
         level = np.zeros(n, dtype=np.int64)
         indeg = np.zeros(n, dtype=np.int64)
         kids: list[list[int]] = [[] for _ in range(n)]
-        for s, d in zip(gsrc, gdst, strict=True):
-            indeg[d] += 1
-            kids[s].append(d)
+        for s_, d_ in zip(gsrc, gdst, strict=True):
+            indeg[d_] += 1
+            kids[s_].append(d_)
         frontier = [i for i in range(n) if indeg[i] == 0]
         seen = 0
         while frontier:
@@ -291,14 +411,48 @@ class DriveGoalGraph:
                 m = src_level == lv
                 if m.any():
                     self.levels.append((gs[m], gd[m], gwa[m]))
-        # expressions
+        # which drives can reach which goal (structure only)
+        nd = len(self.drive_names)
+        reach = np.zeros((n, nd), dtype=np.float64)
+        if len(self.d_src):
+            np.maximum.at(reach, (self.d_dst, self.d_src), 1.0)
+        for src, dst, _ in self.levels:
+            np.maximum.at(reach, dst, reach[src])
+        self._reach = reach > 0
+        self._drive_goals: dict[str, set[str]] = {}
+        # expressions, and which goal each belongs to
         self.table = _ExprTable()
-        self.pred_i = []
+        self.pred_i: list[int] = []
         self.ctx_i: list[list[tuple[int, str]]] = []
-        for gid in ids:
+        owner: list[int] = []
+        for gi, gid in enumerate(ids):
             node = self.goals[gid]
             self.pred_i.append(self.table.add(node.predicate))
-            self.ctx_i.append([(self.table.add(e), r) for e, r in node.contexts])
+            owner.append(gi)
+            row = []
+            for e, r in node.contexts:
+                row.append((self.table.add(e), r))
+                owner.append(gi)
+            self.ctx_i.append(row)
+        self._owner = np.array(owner, dtype=np.int64)
+        self._achieved = np.zeros(n, dtype=bool)
+        self._ok = np.zeros(n, dtype=bool)
+        self._reasons = [""] * n
+        # the previous step, carried over by id
+        last = self._last
+        if isinstance(last, _LastView):
+            old = np.array([last._index.get(g, -1) for g in ids], dtype=np.int64)
+            known = old >= 0
+            safe = np.where(known, old, 0)
+            self._known_prev = known
+            self._prev_achieved = np.where(known, last._a[safe] if len(last._a) else False, False)
+            self._prev_ok = np.where(known, last._o[safe] if len(last._o) else False, False)
+            self._prev_act = np.where(known, last._act[safe] if len(last._act) else 0.0, 0.0)
+        else:
+            self._known_prev = np.zeros(n, dtype=bool)
+            self._prev_achieved = np.zeros(n, dtype=bool)
+            self._prev_ok = np.zeros(n, dtype=bool)
+            self._prev_act = np.zeros(n)
         self._dirty = False
 
     def ensure_compiled(self) -> None:
@@ -318,33 +472,38 @@ class DriveGoalGraph:
             np.maximum.at(at, (self.d_dst, self.d_src), self.d_w * w[self.d_src])
         for src, dst, wt in self.levels:
             np.maximum.at(at, dst, at[src] * wt[:, None])
+        self._at = at
         if nd == 0:
             return np.zeros(n), np.full(n, -1)
         drive = np.argmax(at, axis=1)
         act = at[np.arange(n), drive]
         drive = np.where(act > self.min_activation, drive, -1)
-        self._at = at
         return act, drive
 
     def evaluate(
         self, env: Mapping[str, Any], prev: Mapping[str, Any] | None, changed: set[str] | None
-    ) -> tuple[list[bool], list[bool], list[str]]:
-        """Per goal (in ``ids`` order): achieved, context_ok, inhibition reason."""
+    ) -> None:
+        """Update achieved / context_ok / reason of the goals whose expressions changed."""
         self.ensure_compiled()
-        self.last_evaluated = self.table.evaluate(env, prev, changed)
+        dirty = self.table.evaluate(env, prev, changed)
+        if dirty is None:
+            goals = range(len(self.ids))
+            self.last_evaluated = len(self.table.exprs)
+        else:
+            goals = np.unique(self._owner[dirty]).tolist() if dirty else []
+            self.last_evaluated = len(dirty)
         vals, errs = self.table.values, self.table.errors
-        achieved, ok, reasons = [], [], []
-        for p, ctx in zip(self.pred_i, self.ctx_i, strict=True):
-            achieved.append(vals[p])
+        for gi in goals:
+            p = self.pred_i[gi]
             reason = f"predicate error: {errs[p]}" if errs[p] else ""
-            for ci, r in ctx:
+            for ci, r in self.ctx_i[gi]:
                 if not vals[ci]:
                     if not reason:
                         reason = f"{r} (context error: {errs[ci]})" if errs[ci] else r
                     break
-            ok.append(not reason)
-            reasons.append(reason)
-        return achieved, ok, reasons
+            self._achieved[gi] = vals[p]
+            self._ok[gi] = not reason
+            self._reasons[gi] = reason
 
     def step(
         self,
@@ -352,56 +511,47 @@ class DriveGoalGraph:
         env: Mapping[str, Any],
         prev: Mapping[str, Any] | None,
         changed: set[str] | None = None,
-    ) -> tuple[list[GoalStatus], Selection]:
+    ) -> tuple[StepView, Selection]:
         act, drv = self.propagate(weighted)
-        achieved, ok, reasons = self.evaluate(env, prev, changed)
-        statuses: list[GoalStatus] = []
-        for i, gid in enumerate(self.ids):
-            reason = reasons[i]
-            if not reason and achieved[i]:
-                reason = "already achieved (its predicate holds)"
-            d = int(drv[i])
-            statuses.append(
-                GoalStatus(
-                    id=gid,
-                    activation=float(act[i]),
-                    drive=self.drive_names[d] if d >= 0 else "",
-                    achieved=achieved[i],
-                    context_ok=ok[i],
-                    reason=reason,
-                )
-            )
-        sel = self.select(statuses, act, weighted)
-        self.prev_status = {s.id: s for s in statuses}
-        return statuses, sel
+        self.evaluate(env, prev, changed)
+        view = StepView(self, act, drv)
+        sel = self.select(view, weighted)
+        # this step becomes the previous one
+        self._prev_achieved = view.achieved
+        self._prev_ok = view.ok
+        self._prev_act = act
+        self._known_prev = np.ones(len(self.ids), dtype=bool)
+        self._last = _LastView(self)
+        return view, sel
 
     def ranking(self, act: np.ndarray) -> np.ndarray:
         """Goal indices by activation (descending), ties by id (ids are sorted)."""
         return np.lexsort((np.arange(len(act)), -act))
 
-    def select(
-        self, statuses: list[GoalStatus], act: np.ndarray, weighted: Mapping[str, float]
-    ) -> Selection:
-        skipped: list[GoalStatus] = []
-        for i in self.ranking(act):
-            s = statuses[int(i)]
-            if s.activation <= self.min_activation:
-                break
-            if s.available:
-                path = self.path_of(s.id, s.drive)
-                why = (
-                    f"{s.id} ({self.goals[s.id].goal.name}) is the most activated available goal:"
-                    f" {s.activation:.4g} from {s.drive} ({float(weighted.get(s.drive, 0)):.4g})"
-                    f" via {' > '.join(path)}"
+    def select(self, view: StepView, weighted: Mapping[str, float]) -> Selection:
+        act = view.act
+        live = act > self.min_activation
+        order = self.ranking(act)
+        order = order[live[order]]
+        avail = view.available[order]
+        first = int(np.argmax(avail)) if avail.any() else len(order)
+        skipped = [view.status(int(i)) for i in order[: min(first, 5)]]
+        n_skipped = first
+        if first < len(order):
+            s = view.status(int(order[first]))
+            path = self.path_of(s.id, s.drive)
+            why = (
+                f"{s.id} ({self.goals[s.id].goal.name}) is the most activated available goal:"
+                f" {s.activation:.4g} from {s.drive} ({float(weighted.get(s.drive, 0)):.4g})"
+                f" via {' > '.join(path)}"
+            )
+            if skipped:
+                why += "; above it but unavailable: " + "; ".join(
+                    f"{k.id} {k.activation:.4g} ({k.reason})" for k in skipped[:4]
                 )
-                if skipped:
-                    why += "; above it but unavailable: " + "; ".join(
-                        f"{k.id} {k.activation:.4g} ({k.reason})" for k in skipped[:4]
-                    )
-                    if len(skipped) > 4:
-                        why += f"; and {len(skipped) - 4} more"
-                return Selection(s.id, s.drive, s.activation, why, path)
-            skipped.append(s)
+                if n_skipped > 4:
+                    why += f"; and {n_skipped - 4} more"
+            return Selection(s.id, s.drive, s.activation, why, path)
         strongest = max(weighted.items(), key=lambda kv: kv[1], default=("", 0.0))
         why = "no available goal with activation above zero"
         if strongest[0]:
@@ -445,3 +595,24 @@ class DriveGoalGraph:
 
 def context(expr: str, reason: str) -> ContextCondition:
     return ContextCondition(expr=expr, reason=reason)
+
+
+class _LastView(Mapping[str, tuple[bool, bool, float]]):
+    """The previous step by goal id, read only when the graph is recompiled."""
+
+    def __init__(self, g: DriveGoalGraph) -> None:
+        self._index = g.index
+        self._a, self._o, self._act = g._prev_achieved, g._prev_ok, g._prev_act
+
+    def __getitem__(self, k: str) -> tuple[bool, bool, float]:
+        i = self._index[k]
+        return bool(self._a[i]), bool(self._o[i]), float(self._act[i])
+
+    def __iter__(self):  # type: ignore[override]
+        return iter(self._index)
+
+    def __len__(self) -> int:
+        return len(self._index)
+
+    def get(self, k: str, default: Any = None) -> Any:  # noqa: D102
+        return self[k] if k in self._index else default

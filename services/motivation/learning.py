@@ -33,7 +33,7 @@ from typing import Any
 import msgspec
 
 from motive.messages.ltm import Edge, Goal
-from services.motivation.graph import DriveGoalGraph, GoalStatus
+from services.motivation.graph import DriveGoalGraph, StepView
 
 
 class LearningConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
@@ -85,15 +85,14 @@ class Learner:
         node = graph.goals.get(gid)
         if node is None or node.goal.origin == "virtual":
             return False
-        drives = {d for d in graph.drive_names if gid in graph.drive_goals(d)}
+        drives = graph.goal_drives(gid)
         return bool(drives) and drives <= set(self.cfg.exclude_drives)
 
     def step(
         self,
         tick: int,
         graph: DriveGoalGraph,
-        statuses: list[GoalStatus],
-        prev_status: Mapping[str, GoalStatus],
+        view: StepView,
         achieved_rising: list[str],
         reduced: list[str],
         selected_before: str,
@@ -108,40 +107,33 @@ class Learner:
         while self.recent and self.recent[0][0] < tick - max(w, self.cfg.explain_window):
             self.recent.popleft()
         if self.cfg.subgoals:
-            out += self._subgoals(tick, graph, statuses, prev_status)
+            out += self._subgoals(tick, graph, view)
         if self.cfg.goals and prev is not None:
             out += self._goals(tick, graph, reduced, selected_before, env, prev)
         return out
 
-    def _subgoals(
-        self,
-        tick: int,
-        graph: DriveGoalGraph,
-        statuses: list[GoalStatus],
-        prev_status: Mapping[str, GoalStatus],
-    ) -> list[Learned]:
+    def _subgoals(self, tick: int, graph: DriveGoalGraph, view: StepView) -> list[Learned]:
         out: list[Learned] = []
         recent = [(t, g) for t, g in self.recent if t >= tick - self.cfg.subgoal_window]
         if not recent:
             return out
+        # goals whose context has just come to hold (and that are not achieved yet)
+        unlocked = [view.ids[i] for i in view.unlocked()]
+        if not unlocked:
+            return out
         # the most recent achievement; ties (same tick) by goal id
         t_a = max(t for t, _ in recent)
-        # goals whose context has just come to hold (and that are not achieved yet)
-        unlocked = []
-        for s in statuses:
-            before = prev_status.get(s.id)
-            if before is None or before.context_ok or not s.available:
-                continue
-            unlocked.append(s.id)
         # a goal whose own sub-goal was unlocked too is covered by it (activation reaches A
         # through that sub-goal): learn for the deepest ones only, e.g. G8 rather than G7..G9
-        unlocked = [b for b in unlocked if not any(c != b and graph.reaches(b, c) for c in unlocked)]
+        unlocked = graph.deepest(unlocked)
+        cands_a = sorted({g for t, g in recent if t == t_a})
+        around = {a: graph.descendants(a) | graph.ancestors(a) for a in cands_a}
         for b in unlocked:
             cands = sorted(g for t, g in recent if t == t_a and g != b)
             if not cands:
                 continue
             a = cands[0]
-            if a not in graph.goals or graph.linked(a, b):
+            if a not in graph.goals or b in around.get(a, ()):
                 continue  # explained by the graph as it is
             edge = Edge(src=b, dst=a, src_kind="goal", origin="learned", evidence=1)
             out.append(

@@ -84,10 +84,11 @@ class Novelty:
             return np.ones(cand.shape[0])
         b = buf if cols is None else buf[:, cols]
         diff = cand[:, None, :] - b[None, :, :]
-        dist = np.sqrt(np.einsum("kmd,kmd->km", diff, diff))
-        d = b.shape[1]
-        norm = float(d) ** (self.cfg.exponent / 2.0)
-        return np.clip((dist**self.cfg.exponent).mean(axis=1) / norm, 0.0, 1.0)
+        d2 = np.einsum("kmd,kmd->km", diff, diff)  # squared distances
+        half = self.cfg.exponent / 2.0
+        norm = float(b.shape[1]) ** half
+        nov = (d2**half).sum(axis=1) / (b.shape[0] * norm)  # dist^n = (dist^2)^(n/2)
+        return np.clip(nov, 0.0, 1.0)
 
     def _buffer(self) -> np.ndarray:
         m = min(self.count, self.cfg.buffer)
@@ -98,11 +99,12 @@ class Novelty:
         x = self.vector(env)
         with self._lock:
             buf = self._buffer()
-        nov = float(self._nov(x[None, :], buf)[0])
-        best = nov
-        if self.cfg.candidates:
+        if self.cfg.candidates:  # the current state and the N candidates in one pass
             cands = self.rng.random((self.cfg.candidates, self.dim))
-            best = max(best, float(self._nov(cands, buf).max()))
+            scores = self._nov(np.vstack((x[None, :], cands)), buf)
+            nov, best = float(scores[0]), float(scores.max())
+        else:
+            nov = best = float(self._nov(x[None, :], buf)[0])
         with self._lock:
             self.buf[self.count % self.cfg.buffer] = x
             self.count += 1

@@ -31,8 +31,8 @@ def build(drives, goals, edges, decay=0.5):
 
 
 def acts(g, weighted, env=None):
-    statuses, sel = g.step(weighted, env or {}, None)
-    return {s.id: s for s in statuses}, sel
+    view, sel = g.step(weighted, env or {}, None)
+    return {s.id: s for s in view.statuses()}, sel
 
 
 def test_propagation_rule_max_over_parents_times_decay():
@@ -149,11 +149,11 @@ def test_dependency_cache_gives_the_same_results_as_full_evaluation():
         for n in rng.sample(names, 2):
             env[n] = float(rng.random() > 0.5)
         changed = None if prev is None else {k for k in env if env[k] != prev[k]}
-        s1, sel1 = cached.step({"d": 1.0}, env, prev, changed)
+        v1, sel1 = cached.step({"d": 1.0}, env, prev, changed)
         evaluated += cached.last_evaluated
-        s2, sel2 = full.step({"d": 1.0}, env, prev, None)
-        assert [(s.id, s.achieved, s.context_ok, s.reason) for s in s1] == [
-            (s.id, s.achieved, s.context_ok, s.reason) for s in s2
+        v2, sel2 = full.step({"d": 1.0}, env, prev, None)
+        assert [(s.id, s.achieved, s.context_ok, s.reason) for s in v1.statuses()] == [
+            (s.id, s.achieved, s.context_ok, s.reason) for s in v2.statuses()
         ]
         assert sel1 == sel2
         prev = env
