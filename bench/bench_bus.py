@@ -4,11 +4,14 @@
 
 All figures come from one run, side by side:
 
-1. Round trip (ping/pong) of a typed ``JointCommand`` (7 joints, reliable QoS) between two
-   processes through a local router: the Motive Bus (encode, validate, decode, counters)
-   against raw zenoh-python on the same keys, QoS and payload bytes, against two Python nodes
-   of a dora-rs dataflow (``dora run``) exchanging the same number of bytes as an Arrow
-   UInt8 array. Raw and Bus alternate in rounds so that load on the machine hits both alike.
+1. Round trip (ping/pong) of a typed ``JointCommand`` (7 joints, 218 bytes, reliable QoS)
+   between this process and a pong process: the Motive Bus (encode, validated decode,
+   counters) against raw zenoh-python on the same keys, QoS and payload bytes, against raw
+   zenoh-python plus the same msgspec codec without the Bus (how much is the codec), in two
+   topologies (client -> router -> client, and peer-to-peer), and against two Python nodes of
+   a dora-rs 1.1 dataflow (``dora run``) exchanging the same 218 bytes as an Arrow UInt8
+   array. The zenoh variants alternate in blocks of 100 so that load on the shared machine
+   hits them alike; the in-process cost of the Bus per hop is measured on its own too.
 2. A camera-sized stream (320x240 RGB, 230 kB, latest QoS: best effort, drop on congestion)
    at 30 Hz and as fast as possible: frames received per second, MB/s, one-way latency.
 
@@ -142,6 +145,32 @@ class RawPing:
         self.session.close()
 
 
+class CodecPing(RawPing):
+    """Ping over plain zenoh-python plus the msgspec codec (encode, validated decode), no Bus."""
+
+    def __init__(self, cfg: BusConfig, n: int) -> None:
+        import msgspec
+
+        super().__init__(cfg)
+        self.msgs = [ping_msg(i) for i in range(n)]
+        self.enc = msgspec.msgpack.Encoder()
+        dec = msgspec.msgpack.Decoder(JointCommand)
+        self.sub.undeclare()
+        keys = K.KeySpace(cfg.ns, cfg.robot)
+        self.sub = self.session.declare_subscriber(
+            keys.key(K.CMD_JOINTS, limb="left"),
+            lambda s: (dec.decode(s.payload.to_bytes()), self.got.set()),
+        )
+
+    def once(self, i: int, timeout: float = 2.0) -> float:
+        self.got.clear()
+        t0 = time.perf_counter()
+        self.pub.put(self.enc.encode(self.msgs[i % len(self.msgs)]))
+        if not self.got.wait(timeout):
+            raise TimeoutError("codec pong did not answer")
+        return time.perf_counter() - t0
+
+
 class BusPing:
     """Ping over the Motive Bus: a typed JointCommand, decoded and validated at both ends."""
 
@@ -165,15 +194,21 @@ class BusPing:
         self.bus.close()
 
 
-def rtt_interleaved(stack: Stack, zmode: str, n: int, warmup: int, block: int) -> tuple[list[float], list[float]]:
-    """Raw and Bus round trips in alternating blocks (so machine load hits both alike).
+def rtt_interleaved(
+    stack: Stack, zmode: str, n: int, warmup: int, block: int
+) -> tuple[list[float], list[float], list[float]]:
+    """Raw, raw+codec and Bus round trips in alternating blocks (machine load hits all alike).
 
     Each transport has its own robot id, so each ping is answered by its own pong only.
     """
-    raw_robot, bus_robot = f"{stack.robot}-raw", f"{stack.robot}-bus"
-    names = [peer(stack, "pong-raw", zmode, raw_robot), peer(stack, "pong-bus", zmode, bus_robot)]
-    pings = {"raw": RawPing(zconf(stack, zmode, raw_robot)), "bus": BusPing(zconf(stack, zmode, bus_robot), block)}
-    out: dict[str, list[float]] = {"raw": [], "bus": []}
+    robots = {t: f"{stack.robot}-{t}" for t in ("raw", "codec", "bus")}
+    names = [peer(stack, f"pong-{t}", zmode, r) for t, r in robots.items()]
+    pings = {
+        "raw": RawPing(zconf(stack, zmode, robots["raw"])),
+        "codec": CodecPing(zconf(stack, zmode, robots["codec"]), block),
+        "bus": BusPing(zconf(stack, zmode, robots["bus"]), block),
+    }
+    out: dict[str, list[float]] = {t: [] for t in pings}
     try:
         for p in pings.values():
             # until both directions have routes (peers learn each other's subscriptions
@@ -188,7 +223,7 @@ def rtt_interleaved(stack: Stack, zmode: str, n: int, warmup: int, block: int) -
             for i in range(warmup):
                 p.once(i)
         for b in range(max(1, n // block)):
-            order = ("raw", "bus") if b % 2 == 0 else ("bus", "raw")
+            order = ("raw", "codec", "bus") if b % 2 == 0 else ("bus", "codec", "raw")
             for name in order:
                 p = pings[name]
                 out[name] += [p.once(i) for i in range(block)]
@@ -197,7 +232,7 @@ def rtt_interleaved(stack: Stack, zmode: str, n: int, warmup: int, block: int) -
             p.close()
         for name in names:
             peer_result(stack, name)
-    return out["raw"], out["bus"]
+    return out["raw"], out["codec"], out["bus"]
 
 
 def layer_cost(n: int = 20000, reps: int = 7) -> tuple[float, float]:
@@ -390,7 +425,9 @@ def main() -> int:
     print(f"machine: {machine()}", flush=True)
     why_no_dora = "disabled with --no-dora" if args.no_dora else dora_available()
     size = len(encode(ping_msg(0)))
-    rtt: dict[str, list[float]] = {k: [] for k in ("raw client", "bus client", "raw peer", "bus peer", "dora")}
+    rtt: dict[str, list[float]] = {
+        f"{t} {z}": [] for z in ("client", "peer") for t in ("raw", "codec", "bus")
+    } | {"dora": []}
     streams: dict[str, dict] = {}
     layer_raw, layer_bus = layer_cost()
     print(f"layer cost per message, in-process: raw {layer_raw:.2f} us, Bus {layer_bus:.2f} us", flush=True)
@@ -399,8 +436,9 @@ def main() -> int:
         for r in range(args.rounds):
             line = [f"round {r + 1}/{args.rounds}:"]
             for zmode in ("client", "peer"):
-                raw, bus = rtt_interleaved(stack, zmode, args.n, args.warmup, args.block)
+                raw, codec, bus = rtt_interleaved(stack, zmode, args.n, args.warmup, args.block)
                 rtt[f"raw {zmode}"] += raw
+                rtt[f"codec {zmode}"] += codec
                 rtt[f"bus {zmode}"] += bus
                 line.append(f"{zmode} raw {pct(raw, .5) * 1e6:.0f} bus {pct(bus, .5) * 1e6:.0f} us "
                             f"({pct(bus, .5) / pct(raw, .5):.3f});")
@@ -424,14 +462,17 @@ def main() -> int:
 
     print()
     print(f"Round trip of a {size}-byte typed JointCommand between two processes, "
-          f"{args.rounds} rounds x {args.n} per transport (raw and Bus alternating every "
-          f"{args.block}), after {args.warmup} warm-up")
+          f"{args.rounds} rounds x {args.n} per transport (raw, raw+codec and Bus "
+          f"alternating every {args.block}), after {args.warmup} warm-up")
     print("  client: client -> router -> client (the default deployment); peer: peer-to-peer "
           "(both peers also connected to the router)")
+    print("  raw zenoh + msgspec: plain zenoh-python plus the same msgspec encode / validated decode "
+          "at both ends, without the Bus")
     print(f"  {'':<28} {'n':>6} {'p50 us':>9} {'p99 us':>9} {'mean us':>9}  p50 ratio")
     for zmode in ("client", "peer"):
         raw, bus = rtt[f"raw {zmode}"], rtt[f"bus {zmode}"]
         print(rtt_row(f"raw zenoh-python, {zmode}", raw, None))
+        print(rtt_row(f"raw zenoh + msgspec, {zmode}", rtt[f"codec {zmode}"], raw) + "  (to raw zenoh)")
         print(rtt_row(f"motive Bus, {zmode}", bus, raw) + "  (to raw zenoh)")
     dora = rtt["dora"]
     if dora:
