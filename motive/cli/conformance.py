@@ -80,7 +80,13 @@ def main(argv: list[str] | None = None) -> int:
         if not args.quiet:
             print(f"... {text}", file=sys.stderr, flush=True)
 
-    with Bus(bus_cfg, "conformance") as bus:
+    try:
+        bus = Bus(bus_cfg, "conformance")
+    except Exception as exc:  # noqa: BLE001 - zenoh raises its own error types
+        print(f"motive conformance: cannot open the bus on {','.join(bus_cfg.connect)}: {exc}",
+              file=sys.stderr)
+        return 2
+    with bus:
         report = conformance.run(bus, opts, progress)
     print(report.text(), flush=True)
     return 0 if report.ok else 1
