@@ -143,7 +143,7 @@ class SimService(Service[SimConfig]):
                 self.log.warning("starting without %s alive", ",".join(sorted(missing)))
         self.publish_proprio(tick)
         self.publish_tick(tick)
-        wall0 = time.monotonic()
+        wall0, tick0 = time.monotonic(), tick  # realtime pacing origin
         while not stop.is_set():
             if cfg.max_ticks and tick >= cfg.max_ticks:
                 self.log.info("max_ticks %d reached", cfg.max_ticks)
@@ -161,7 +161,7 @@ class SimService(Service[SimConfig]):
                 tick = self.sim.tick
                 self.publish_proprio(tick)
                 self.publish_tick(tick)
-                wall0 = time.monotonic()
+                wall0, tick0 = time.monotonic(), tick
                 continue
             tick += 1
             self.sim.tick = tick
@@ -170,7 +170,7 @@ class SimService(Service[SimConfig]):
                 self.sim.sample()
                 self.publish_proprio(tick)
                 if cfg.mode == "realtime":
-                    due = wall0 + (tick - 1 + (i + 1) / self.sim.samples_per_tick) * cfg.tick_period
+                    due = wall0 + (tick - tick0 - 1 + (i + 1) / self.sim.samples_per_tick) * cfg.tick_period
                     if stop.wait(max(0.0, due - time.monotonic())):
                         return
             self.sim.end_tick()

@@ -10,7 +10,7 @@ import pytest
 
 from motive import keys as K
 from motive.keys import QoS
-from motive.messages import decode
+from motive.messages import SimResetRequest, decode
 from tests.sim_baxter.helpers import Driver, start_sim
 
 pytestmark = pytest.mark.multiprocess
@@ -88,6 +88,13 @@ def test_realtime_rates(stack) -> None:
         time.sleep(3.0)
         dt = time.monotonic() - t0
         rates = {n: len(b.drain()) / dt for n, b in (("joints", joints), ("clock", clock), ("cam", cam), ("range", rng))}
+        # a reset keeps the clock running at its rate, ticks still increasing
+        before = clock.get(3).msg.tick
+        assert bus.query(K.SIM_RESET, SimResetRequest(seed=2), timeout=20).ok
+        t0 = time.monotonic()
+        after = [clock.get(3) for _ in range(3)]
+        assert all(a is not None for a in after) and after[-1].msg.tick > before, (before, after)
+        assert time.monotonic() - t0 < 4.5
     assert 8.0 <= rates["joints"] <= 11.5, rates
     assert 8.0 <= rates["range"] <= 11.5, rates
     assert 0.6 <= rates["clock"] <= 1.4, rates
