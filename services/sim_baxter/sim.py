@@ -196,13 +196,15 @@ class Sim:
             self.event("watchdog", timeout=self.cfg.watchdog_timeout)
 
     def held_names(self) -> set[str]:
+        """Names of every brick held, with the other brick of a held piece."""
         out = set()
         for side in SIDES:
             n = self.grasper.holding(side)
             if n:
                 out.add(n)
-                if n in self.pieces.welds:
-                    out.add(self.pieces.welds[n][0])
+                for green, (orange, _) in self.pieces.welds.items():
+                    if n in (green, orange):
+                        out |= {green, orange}
         return out
 
     def held_piece(self, side: str) -> str | None:

@@ -90,6 +90,10 @@ def test_assembly_storage_and_supply(tmp_path: Path) -> None:
         # an assembled piece is one body for the gripper: lifting the orange carries the green
         sim.grasper._attach("right", "orange_brick_1", sim.world.objects["orange_brick_1"].body)
         assert sim.held_piece("right") == "green_brick_1"
+        assert sim.held_names() == {"green_brick_1", "orange_brick_1"}
+        sim.robot.gripper("right", 0.0)
+        sim.sample()
+        assert sim.truth(sim.tick).stored == 0  # a held piece is not in storage
         sim.grasper.release("right")
     finally:
         sim.close()
