@@ -32,6 +32,7 @@ plus the O(nodes + edges) propagation.
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -100,7 +101,9 @@ class StepView:
         self.drive = drive
         self.achieved = graph._achieved.copy()
         self.ok = graph._ok.copy()
-        self.reasons = list(graph._reasons)
+        self._graph = graph
+        self._values = graph.table.values.copy()
+        self._errors = dict(graph.table.errors)
         self.known_prev = graph._known_prev
         self.prev_achieved = graph._prev_achieved
         self.prev_ok = graph._prev_ok
@@ -112,7 +115,7 @@ class StepView:
         return self.ok & ~self.achieved
 
     def status(self, i: int) -> GoalStatus:
-        reason = self.reasons[i]
+        reason = self._graph.reason(i, self._values, self._errors)
         if not reason and self.achieved[i]:
             reason = "already achieved (its predicate holds)"
         d = int(self.drive[i])
@@ -143,52 +146,119 @@ class Selection:
     path: list[str] = field(default_factory=list)  # drive, goal, ..., selected goal
 
 
+_CMP_OPS = ("<", "<=", ">", ">=", "==", "!=")
+_CMP_NP = (np.less, np.less_equal, np.greater, np.greater_equal, np.equal, np.not_equal)
+
+
+def _simple(e: Expr) -> tuple[str, int, float] | None:
+    """(name, op, constant) if ``e`` is ``name OP number`` (the common predicate form)."""
+    a = e.ast
+    if a.kind != "cmp" or len(a.value) != 1:
+        return None
+    left, right = a.args
+    if left.kind == "name" and right.kind == "num":
+        return left.value, _CMP_OPS.index(a.value[0]), float(right.value)
+    if left.kind == "num" and right.kind == "name":  # 0.5 < x  ==  x > 0.5
+        flip = {"<": ">", "<=": ">=", ">": "<", ">=": "<=", "==": "==", "!=": "!="}
+        return right.value, _CMP_OPS.index(flip[a.value[0]]), float(left.value)
+    return None
+
+
 class _ExprTable:
-    """Every predicate/context expression of the graph, with a dependency-driven cache."""
+    """Every predicate/context expression of the graph, with a dependency-driven cache.
+
+    ``name OP number`` expressions are evaluated together with numpy, one group per
+    (name, op); the others one by one. Only what reads a changed scalar is re-evaluated.
+    """
 
     def __init__(self) -> None:
         self.exprs: list[Expr] = []
         self.history: list[int] = []
-        self.by_name: dict[str, list[int]] = {}
-        self.values: list[Any] = []
-        self.errors: list[str] = []
+        self.by_name: dict[str, list[int]] = {}  # complex expressions by the names they read
+        self._simple: dict[str, dict[int, tuple[list[int], list[float]]]] = {}
+        self.errors: dict[int, str] = {}  # sparse: index -> message
+        self._err_names: set[str] = set()
         self.fresh = True
 
     def add(self, e: Expr) -> int:
         i = len(self.exprs)
         self.exprs.append(e)
-        self.values.append(False)
-        self.errors.append("")
+        sim = _simple(e)
+        if sim is not None:
+            name, op, c = sim
+            idx, consts = self._simple.setdefault(name, {}).setdefault(op, ([], []))
+            idx.append(i)
+            consts.append(c)
+            return i
         if _uses_history(e):
             self.history.append(i)
         for n in e.names:
             self.by_name.setdefault(n, []).append(i)
         return i
 
+    def finish(self) -> None:
+        self.values = np.zeros(len(self.exprs), dtype=bool)
+        self.groups: dict[str, list[tuple[np.ufunc, np.ndarray, np.ndarray]]] = {
+            name: [(_CMP_NP[op], np.array(ix, dtype=np.int64), np.array(cs)) for op, (ix, cs)
+                   in sorted(ops.items())]
+            for name, ops in self._simple.items()
+        }
+        self.group_idx = {
+            name: np.concatenate([g[1] for g in gs]) for name, gs in self.groups.items()
+        }
+        self.complex = [i for i in range(len(self.exprs)) if _simple(self.exprs[i]) is None]
+
     def _eval(self, i: int, env: Mapping[str, Any], prev: Mapping[str, Any] | None) -> None:
         try:
             self.values[i] = bool(self.exprs[i](env, prev))
-            self.errors[i] = ""
+            self.errors.pop(i, None)
         except ExprError as exc:
             self.values[i] = False
             self.errors[i] = exc.msg
 
+    def _eval_group(self, name: str, env: Mapping[str, Any]) -> None:
+        x = env.get(name)
+        if isinstance(x, bool | int | float):
+            for fn, ix, cs in self.groups[name]:
+                self.values[ix] = fn(x, cs)
+            if name in self._err_names:
+                self._err_names.discard(name)
+                for i in self.group_idx[name].tolist():
+                    self.errors.pop(i, None)
+            return
+        self.values[self.group_idx[name]] = False
+        if x is None:
+            close = difflib.get_close_matches(name, list(env), n=3)
+            msg = f"unknown name {name!r}" + (f"; did you mean {', '.join(close)}?" if close else "")
+        else:
+            msg = f"{name!r} is {type(x).__name__}, not a number"
+        self._err_names.add(name)
+        for i in self.group_idx[name].tolist():
+            self.errors[i] = msg
+
     def evaluate(
         self, env: Mapping[str, Any], prev: Mapping[str, Any] | None, changed: set[str] | None
-    ) -> list[int] | None:
+    ) -> np.ndarray | None:
         """Re-evaluate what ``changed`` names affect; returns those indices (None: all were)."""
         if changed is None or self.fresh:
-            for i in range(len(self.exprs)):
+            for name in self.groups:
+                self._eval_group(name, env)
+            for i in self.complex:
                 self._eval(i, env, prev)
             self.fresh = False
             return None
         dirty: set[int] = set(self.history)
+        parts = []
         for n in changed:
+            if n in self.groups:
+                self._eval_group(n, env)
+                parts.append(self.group_idx[n])
             dirty.update(self.by_name.get(n, ()))
-        out = sorted(dirty)
-        for i in out:
+        for i in dirty:
             self._eval(i, env, prev)
-        return out
+        if dirty:
+            parts.append(np.fromiter(dirty, dtype=np.int64, count=len(dirty)))
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
 
 
 class DriveGoalGraph:
@@ -434,10 +504,14 @@ class DriveGoalGraph:
                 row.append((self.table.add(e), r))
                 owner.append(gi)
             self.ctx_i.append(row)
+        self.table.finish()
         self._owner = np.array(owner, dtype=np.int64)
+        self._pred_idx = np.array(self.pred_i, dtype=np.int64)
+        ctx_idx = [ci for row in self.ctx_i for ci, _ in row]
+        self._ctx_idx = np.array(ctx_idx, dtype=np.int64)
+        self._ctx_owner = self._owner[self._ctx_idx] if ctx_idx else np.zeros(0, dtype=np.int64)
         self._achieved = np.zeros(n, dtype=bool)
         self._ok = np.zeros(n, dtype=bool)
-        self._reasons = [""] * n
         # the previous step, carried over by id
         last = self._last
         if isinstance(last, _LastView):
@@ -483,27 +557,32 @@ class DriveGoalGraph:
     def evaluate(
         self, env: Mapping[str, Any], prev: Mapping[str, Any] | None, changed: set[str] | None
     ) -> None:
-        """Update achieved / context_ok / reason of the goals whose expressions changed."""
+        """Update achieved / context_ok of every goal (numpy over the cached values)."""
         self.ensure_compiled()
-        dirty = self.table.evaluate(env, prev, changed)
-        if dirty is None:
-            goals = range(len(self.ids))
-            self.last_evaluated = len(self.table.exprs)
-        else:
-            goals = np.unique(self._owner[dirty]).tolist() if dirty else []
-            self.last_evaluated = len(dirty)
-        vals, errs = self.table.values, self.table.errors
-        for gi in goals:
-            p = self.pred_i[gi]
-            reason = f"predicate error: {errs[p]}" if errs[p] else ""
-            for ci, r in self.ctx_i[gi]:
-                if not vals[ci]:
-                    if not reason:
-                        reason = f"{r} (context error: {errs[ci]})" if errs[ci] else r
-                    break
-            self._achieved[gi] = vals[p]
-            self._ok[gi] = not reason
-            self._reasons[gi] = reason
+        t = self.table
+        dirty = t.evaluate(env, prev, changed)
+        self.last_evaluated = len(t.exprs) if dirty is None else len(dirty)
+        vals = t.values
+        ok = np.ones(len(self.ids), dtype=bool)
+        if len(self._ctx_idx):
+            np.logical_and.at(ok, self._ctx_owner, vals[self._ctx_idx])
+        achieved = vals[self._pred_idx].copy()
+        if t.errors:
+            bad = [self._owner[i] for i in t.errors if self.pred_i[self._owner[i]] == i]
+            if bad:
+                ok[bad] = False
+        self._achieved = achieved
+        self._ok = ok
+
+    def reason(self, gi: int, values: np.ndarray, errors: Mapping[int, str]) -> str:
+        """Why goal ``gi`` is not available ("" if its context holds and no error)."""
+        p = self.pred_i[gi]
+        if p in errors:
+            return f"predicate error: {errors[p]}"
+        for ci, r in self.ctx_i[gi]:
+            if not values[ci]:
+                return f"{r} (context error: {errors[ci]})" if ci in errors else r
+        return ""
 
     def step(
         self,

@@ -100,6 +100,8 @@ class Learner:
         prev: Mapping[str, Any] | None,
     ) -> list[Learned]:
         out: list[Learned] = []
+        if not (self.cfg.subgoals or self.cfg.goals):
+            return out
         w = self.cfg.subgoal_window
         for gid in achieved_rising:
             if not self._serves_only_excluded(graph, gid):
