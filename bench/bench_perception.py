@@ -13,7 +13,9 @@ may read the simulator's truth, perception never does):
    at first sight (a fresh perception, so what the arm hides is missed: the truth is every
    object in the image bounds, occluded or not) and as the next frame of the perception
    that saw the scene before (objects hidden by the arm are kept).
-3. ``sim run``: the operational scenario's timeline tick by tick (light decays, operators
+3. ``sim humans``: the head camera alone, seeded random line-ups of the three operators
+   (each in view or not, thumbs-up or not) at random light levels in [0, 1].
+4. ``sim run``: the operational scenario's timeline tick by tick (light decays, operators
    arrive and leave), robot idle; perception vs SimTruth every tick.
 
 Printed: object precision / recall (same class, within 5 cm in xy), median position error
@@ -105,14 +107,15 @@ class Score:
                      if t_[j] > t_[i] + 0.02)
             mono = "yes" if ok else "no"
         sc = {k: np.mean(v) for k, v in self.scalars.items() if v}
+        has = self.m.tp + self.m.fn + self.m.fp > 0
         return {
             "set": self.name,
             "frames": str(self.frames),
             "objects": str(self.m.tp + self.m.fn),
-            "precision": f"{self.m.precision:.3f}",
-            "recall": f"{self.m.recall:.3f}",
-            "median err (cm)": f"{100 * float(np.median(e)):.2f}",
-            "p95 err (cm)": f"{100 * float(np.percentile(e, 95)):.2f}",
+            "precision": f"{self.m.precision:.3f}" if has else "-",
+            "recall": f"{self.m.recall:.3f}" if has else "-",
+            "median err (cm)": f"{100 * float(np.median(e)):.2f}" if has else "-",
+            "p95 err (cm)": f"{100 * float(np.percentile(e, 95)):.2f}" if has else "-",
             "identity": f"{self.id_ok / max(1, self.id_n):.3f}" if self.id_n else "-",
             "gesture": f"{self.g_ok / max(1, self.g_n):.3f} ({self.g_n})" if self.g_n else "-",
             "light max/med err": f"{float(np.max(err)):.3f}/{float(np.median(err)):.3f}" if len(lt) else "-",
@@ -332,6 +335,35 @@ def bench_sim_scenes(n: int, frames_out: list) -> list[Score]:
     return [plain, first, after]
 
 
+def bench_sim_humans(n: int) -> Score:
+    """Head camera only: n seeded random line-ups of the operators at random light levels."""
+    from services.sim_baxter import humans as simhumans
+
+    s = Score("sim humans (head camera)")
+    sim = make_sim("operational")
+    core = PerceptionCore(Config())
+    rng = np.random.default_rng(77)
+    try:
+        for k in range(n):
+            truth_h = {}
+            for role in ROLES:
+                inview = bool(rng.random() < 0.5)
+                th = inview and role != "helper" and bool(rng.random() < 0.5)
+                simhumans.place(sim.cid, sim.bodies[role], inview, th)
+                if inview:
+                    truth_h[role] = th
+            sim.light.level = float(rng.uniform(0.0, 1.0))
+            sim.world.set_lamp(sim.light.level)
+            frames = {img.camera: (img, info) for info, img in sim.render(k)}
+            inp = Inputs(clock=clock(k))
+            inp.head, inp.head_info = frames["head"]
+            s.humans(truth_h, core.step(inp))
+            s.frames += 1
+    finally:
+        sim.close()
+    return s
+
+
 def bench_sim_run(ticks: int) -> Score:
     from services.sim_baxter.world import TABLE_TOP
 
@@ -443,6 +475,7 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="fewer scenes and ticks")
     ap.add_argument("--fixtures", type=int, default=40)
     ap.add_argument("--sim-scenes", type=int, default=15)
+    ap.add_argument("--sim-humans", type=int, default=200)
     ap.add_argument("--ticks", type=int, default=160)
     ap.add_argument("--latency-ticks", type=int, default=40)
     ap.add_argument("--no-sim", action="store_true")
@@ -450,6 +483,7 @@ def main() -> int:
     args = ap.parse_args()
     if args.quick:
         args.fixtures, args.sim_scenes, args.ticks, args.latency_ticks = 10, 4, 20, 15
+        args.sim_humans = 20
     cpus = sorted(os.sched_getaffinity(0))
     os.sched_setaffinity(0, {cpus[-1]})
     cv2.setNumThreads(1)
@@ -474,6 +508,8 @@ def main() -> int:
             scores.append(sc)
             rows.append(sc.row())
         print(f"sim scenes done in {time.perf_counter() - t0:.1f} s", flush=True)
+        scores.append(bench_sim_humans(args.sim_humans))
+        rows.append(scores[-1].row())
         t0 = time.perf_counter()
         scores.append(bench_sim_run(args.ticks))
         rows.append(scores[-1].row())
