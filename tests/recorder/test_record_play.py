@@ -91,6 +91,12 @@ def test_recorder_service_records_and_survives_bad_payloads(stack: Stack, tmp_pa
     stack.start_service("recorder", "--set", f"output={out}", "--set", "keys=[clock, 'cmd/**']",
                         "--set", "report_period=0.2")
     stack.wait_alive(["recorder"])
+    # the runner declares health/recorder before run() subscribes: wait for the recorder's
+    # own "recording ..." line, written once its subscriptions are declared
+    deadline = time.monotonic() + 20
+    while "recording " not in stack.procs["recorder"].log() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.2)
     with stack.bus("source") as bus:
         bus.publish_raw(bus.key(K.CLOCK), b"\xc1 not msgpack")
         bus.publish_raw(bus.key(K.CLOCK), b"\x81\xa6schema\xabmotive/Nope")
