@@ -7,9 +7,9 @@ name: bootstrap
 description: "Section 4.2: green block (graspable), orange block, button, box (too small to grasp); all pushable"
 objects:
   - {name: green_block, cls: green_brick, xy: [0.72, -0.22], jitter: 0.03, yaw_jitter: 0.15}
-  - {name: orange_block, cls: orange_brick, xy: [0.78, -0.05], jitter: 0.03, size: [0.02, 0.02, 0.02], mass: 0.03}
-  - {name: button, cls: button, xy: [0.62, -0.02], jitter: 0.02, size: [0.022, 0.022, 0.02], mass: 0.05}
-  - {name: box, cls: box, xy: [0.80, -0.34], jitter: 0.03, size: [0.022, 0.022, 0.03], mass: 0.05}
+  - {name: orange_block, cls: orange_brick, xy: [0.72, -0.04], jitter: 0.03, size: [0.02, 0.02, 0.02], mass: 0.03}
+  - {name: button, cls: button, xy: [0.62, 0.06], jitter: 0.02, size: [0.022, 0.022, 0.02], mass: 0.05}
+  - {name: box, cls: box, xy: [0.68, -0.36], jitter: 0.03, size: [0.022, 0.022, 0.03], mass: 0.05}
 light:
   initial: 1.0
   decay_per_tick: 0.0   # the light plays no part in 4.2

@@ -4,17 +4,19 @@
 # ~200-225 (brings the basket, waits for basket_target pieces); the button is removed at
 # 250; the bricks run out at ~370 (afterwards only a help request brings more).
 # Positions: m in the robot base frame; bricks 0.04 m cubes (graspable), assembled =
-# orange on green. Choices not fixed by the paper are commented.
+# orange on green. Choices not fixed by the paper are commented. Everything lies where the
+# right arm reaches with the gripper pointing down (x <= 0.76, or <= 0.80 for y in
+# -0.40..-0.10) and clear of the left arm's home pose in the ceiling view.
 name: operational
 description: "Section 4.3: assemble orange on green, store (red), verification and collection operators, lamp"
 objects:
   - {name: storage, cls: storage_area, xy: [0.62, -0.40]}
-  - {name: assembly, cls: assembly_area, xy: [0.82, -0.36]}
-  - {name: button, cls: button, xy: [0.60, 0.00], jitter: 0.01, graspable: false}  # 0.05 m: press it from above
-  - {name: green_brick_1, cls: green_brick, xy: [0.74, -0.14], jitter: 0.02, yaw_jitter: 0.15}
-  - {name: orange_brick_1, cls: orange_brick, xy: [0.82, -0.12], jitter: 0.02, yaw_jitter: 0.15}
-  - {name: basket, cls: basket, xy: [0.82, 0.10]}  # not on the table until the collector brings it
-basket_xy: [0.82, 0.10]
+  - {name: assembly, cls: assembly_area, xy: [0.72, -0.20]}
+  - {name: button, cls: button, xy: [0.52, 0.00], jitter: 0.01, graspable: false}  # 0.05 m: press it from above
+  - {name: green_brick_1, cls: green_brick, xy: [0.59, -0.05], jitter: 0.01, yaw_jitter: 0.15}
+  - {name: orange_brick_1, cls: orange_brick, xy: [0.66, -0.03], jitter: 0.01, yaw_jitter: 0.15}
+  - {name: basket, cls: basket, xy: [0.68, 0.16]}  # not on the table until the collector brings it
+basket_xy: [0.68, 0.16]
 light:
   initial: 1.0
   decay_per_tick: 0.015   # 1.0 -> 0.25 at tick 50 (mdb_motiven: -2 % of full per step)
@@ -22,8 +24,8 @@ light:
   press_force: 3.0
 supply:
   enabled: true           # one loose brick of each colour is kept on the table...
-  region_center: [0.78, -0.14]
-  region_size: [0.16, 0.12]
+  region_center: [0.62, -0.04]
+  region_size: [0.12, 0.12]
   keep: {green_brick: 1, orange_brick: 1}
   refill_delay_ticks: 3   # ...replaced 3 ticks after it was taken
   helper_refill: 2        # pairs the helper brings when asked and no brick is left

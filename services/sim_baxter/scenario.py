@@ -69,8 +69,8 @@ class SupplySpec(_S, kw_only=True):
     """Keeps loose bricks on the table until the bricks run out."""
 
     enabled: bool = False
-    region_center: list[float] = msgspec.field(default_factory=lambda: [0.72, -0.10])
-    region_size: list[float] = msgspec.field(default_factory=lambda: [0.20, 0.24])
+    region_center: list[float] = msgspec.field(default_factory=lambda: [0.62, -0.04])
+    region_size: list[float] = msgspec.field(default_factory=lambda: [0.12, 0.12])
     keep: dict[str, int] = msgspec.field(default_factory=lambda: {"green_brick": 1, "orange_brick": 1})
     refill_delay_ticks: int = 2  # ticks after a brick left the supply region
     max_bricks: int = 24  # bricks of each colour that can exist at once
@@ -105,7 +105,7 @@ class Scenario(_S, kw_only=True):
     operators: list[OperatorSpec] = msgspec.field(default_factory=list)
     helper: HelperSpec = msgspec.field(default_factory=HelperSpec)
     events: list[Event] = msgspec.field(default_factory=list)
-    basket_xy: list[float] = msgspec.field(default_factory=lambda: [0.90, 0.02])  # where the collector puts it
+    basket_xy: list[float] = msgspec.field(default_factory=lambda: [0.68, 0.16])  # where the collector puts it
 
 
 class ScenarioError(cfgmod.ConfigError):
