@@ -130,12 +130,35 @@ def bench_inprocess(graph_file: Path, sets: dict, seq: list[Percept], warm: int)
     return out
 
 
-def bench_bus(stack, graph_file: Path, sets: list[str], seq: list[Percept], warm: int,
+# The bus floor: a process that does what the service does around a step (an inbox read by
+# its main thread, one state published per percept) but computes nothing.
+ECHO = """
+import sys, threading
+from motive import keys as K
+from motive.bus import Bus
+from motive.messages import MotivationState
+from motive.service import bus_from_env
+with Bus(bus_from_env(), "motivation") as bus:
+    pub = bus.publisher(K.MOTIVATION_STATE)
+    box = bus.inbox(K.PERCEPT, 1000)
+    bus.declare_health()
+    while True:
+        r = box.get(timeout=1.0)
+        if r is not None:
+            pub.put(MotivationState(tick=r.msg.tick, drives=[], goals=[], selected_goal="",
+                                    selected_drive="", reason="echo"))
+"""
+
+
+def bench_bus(stack, graph_file: Path | None, sets: list[str], seq: list[Percept], warm: int,
               name: str) -> tuple[list[float], int]:
-    args = ["--set", "graph=file", "--set", f"graph_file={graph_file}"]
-    for s in sets:
-        args += ["--set", s]
-    stack.start_service("motivation", *args, name=name)
+    if graph_file is None:
+        stack.start(name, [sys.executable, "-c", ECHO])
+    else:
+        args = ["--set", "graph=file", "--set", f"graph_file={graph_file}"]
+        for s in sets:
+            args += ["--set", s]
+        stack.start_service("motivation", *args, name=name)
     stack.wait_alive(["motivation"], timeout=120)
     got: dict[int, float] = {}
     cond = threading.Condition()
@@ -188,6 +211,10 @@ def main() -> int:
     print(f"motivation decision latency; {os.cpu_count()} CPUs; samples after {warm} warm-up steps",
           flush=True)
     with running_stack(work / "stack") as stack:
+        seq = percepts(int(600 * q) + warm)
+        floor, _ = bench_bus(stack, None, [], seq, warm, name="echo")
+        print(f"  {'bus floor (echo)':<16} {'':>40} | over the bus p50 {pct(floor, .5) * 1e3:7.3f} ms"
+              f" p99 {pct(floor, .99) * 1e3:7.3f} ms  ({len(floor)} samples)", flush=True)
         for label, n, f, sets, samples in cases:
             seq = percepts(samples + warm)
             inproc = bench_inprocess(f, sets, seq, warm)
@@ -202,6 +229,8 @@ def main() -> int:
     print()
     print("| graph | goals | in-process p50 | in-process p99 | bus p50 | bus p99 | bus mean |")
     print("|---|---:|---:|---:|---:|---:|---:|")
+    print(f"| bus floor (echo, no work) | - | - | - | {pct(floor, .5) * 1e3:.3f} ms | "
+          f"{pct(floor, .99) * 1e3:.3f} ms | {statistics.mean(floor) * 1e3:.3f} ms |")
     for label, n, a, b in rows:
         print(f"| {label} | {n} | {pct(a, .5) * 1e3:.3f} ms | {pct(a, .99) * 1e3:.3f} ms | "
               f"{pct(b, .5) * 1e3:.3f} ms | {pct(b, .99) * 1e3:.3f} ms | "

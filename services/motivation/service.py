@@ -8,7 +8,10 @@ file), and writes what it learns to the LTM. See core.py for one step.
 
 from __future__ import annotations
 
+import gc
 import threading
+import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -58,7 +61,10 @@ class MotivationService(Service[MotivationConfig]):
             "drives %s; graph: %d goals, %d edges (%s)", list(spec.drives), len(g.goals),
             len(g.edges), cfg.graph,
         )
-        self.lock = threading.Lock()
+        # the graph and the compiled expressions live for the whole run: keep them out of
+        # the cyclic GC's generations so that collections stay short (p99 latency)
+        gc.collect()
+        gc.freeze()
         pub_state = self.bus.publisher(K.MOTIVATION_STATE)
         pub_events = self.bus.publisher(K.MOTIVATION_EVENTS)
         inbox = self.bus.inbox(K.PERCEPT, cfg.inbox)
@@ -66,24 +72,38 @@ class MotivationService(Service[MotivationConfig]):
         self.bus.queryable(K.MOTIVATION_NOVELTY, self._on_novelty)
         self.steps = 0
         self.failed = 0
+        times: deque[float] = deque(maxlen=10000)
+        step_times: deque[float] = deque(maxlen=10000)
         while not stop.is_set():
             r = inbox.get(timeout=0.2)
             if r is None:
                 continue
             for ch in self.source.changes():
                 self.core.apply_change(ch)
+            t0 = time.perf_counter()
             try:
                 res = self.core.step(r.msg)
             except Exception:  # a bad percept must not stop the service
                 self.failed += 1
                 self.log.exception("step failed on percept tick %d", r.msg.tick)
                 continue
+            t1 = time.perf_counter()
             pub_state.put(res.state)
             for ev in res.events:
                 pub_events.put(ev)
             if res.writes:
                 self.source.write(res.writes)
             self.steps += 1
+            times.append(time.perf_counter() - t0)
+            step_times.append(t1 - t0)
+        if times:
+            ts, ss = sorted(times), sorted(step_times)
+            k50, k99 = len(ts) // 2, int(0.99 * (len(ts) - 1))
+            self.log.info(
+                "%d steps; step p50 %.3f ms p99 %.3f ms; step + publish p50 %.3f ms p99 %.3f ms"
+                " (last %d); %d failed", self.steps, ss[k50] * 1e3, ss[k99] * 1e3,
+                ts[k50] * 1e3, ts[k99] * 1e3, len(ts), self.failed,
+            )
         if inbox.dropped:
             self.log.warning("%d percept(s) dropped: the inbox was full", inbox.dropped)
 

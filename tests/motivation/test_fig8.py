@@ -193,3 +193,15 @@ def test_virtual_goal_created_on_an_unpredicted_push_and_retired_once_mastered()
     assert m.graph.goals[vid].goal.retired
     s = m.step(_obj_percept(tick, 0.55, 0.0, 0.3)).state
     assert vid not in by_id(s)
+
+
+def test_a_tick_going_back_resets_the_step_state_and_replays_identically():
+    from tests.motivation.helpers import percept
+
+    m = motivation()
+    frames = [percept(t, light=1.0 - 0.1 * t, bricks_on_table=float(t % 3)) for t in range(8)]
+    first = [msgspec.to_builtins(m.step(p).state) for p in frames]
+    edges = dict(m.graph.edges)
+    second = [msgspec.to_builtins(m.step(p).state) for p in frames]
+    assert m.graph.edges == edges  # nothing was learned in between
+    assert first == second

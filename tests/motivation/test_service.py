@@ -191,4 +191,17 @@ def test_learned_sub_goal_is_written_to_ltm_and_survives_a_restart(stack, tmp_pa
         col = run(bus, [{}] * 2 + [{"bricks_on_table": 0.0}] * 4)
         last = col.states[-1]
         assert last.selected_goal == "G3" and last.selected_drive == "task", last.reason
+        # a change made in LTM by another writer reaches the running motivation
+        ltm.put_goal(id="G12", name="light_on_request", predicate="light > 0.9",
+                     origin="discovered")
+        ltm.put_edge("energy", "G12", src_kind="drive", origin="learned", weight=1.0)
+        deadline = time.monotonic() + 20
+        while True:
+            col = run(bus, [{"light": 0.0}])
+            if any(g.goal_id == "G12" for g in col.states[-1].goals):
+                break
+            assert time.monotonic() < deadline, "the LTM change never reached the motivation"
+            time.sleep(0.5)
+        g12 = next(g for g in col.states[-1].goals if g.goal_id == "G12")
+        assert g12.drive == "energy" and g12.activation > 0.5
     assert stack.stop("motivation") == 0
