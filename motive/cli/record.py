@@ -70,10 +70,16 @@ def play(argv: list[str]) -> int:
             kd.relative(**{name: "*" for name in kd.params}) for kd in ROBOT_SIDE_KEYS
         ]
     common.setup_logging()
+    from mcap.exceptions import McapError
+
     from motive.keys import KeySpace
     from motive.recorder import Player, recording_prefix
 
-    prefix = recording_prefix(args.file)
+    try:
+        prefix = recording_prefix(args.file)
+    except (OSError, McapError) as exc:
+        print(f"motive play: {args.file}: {exc or type(exc).__name__}", file=sys.stderr)
+        return 2
     filters = []
     if args.keys:
         if prefix is None:
@@ -90,8 +96,8 @@ def play(argv: list[str]) -> int:
                         ns=ns, robot=robot)
         try:
             stats = player.run(stop)
-        except (OSError, ValueError) as exc:
-            print(f"motive play: {exc}", file=sys.stderr)
+        except (OSError, ValueError, McapError) as exc:
+            print(f"motive play: {exc or type(exc).__name__}", file=sys.stderr)
             return 2
         print(f"play: published {stats.published} messages on {len(stats.per_key)} keys in "
               f"{stats.elapsed:.2f} s ({stats.loops} loop(s)), max lag {stats.max_lag * 1e3:.1f} ms",
@@ -105,11 +111,13 @@ def info(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="motive info", description="Summarize an MCAP recording.")
     p.add_argument("file")
     args = p.parse_args(argv)
+    from mcap.exceptions import McapError
+
     from motive.recorder import format_info, read_info
 
     try:
         print(format_info(read_info(args.file)))
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, McapError) as exc:
         print(f"motive info: {exc}", file=sys.stderr)
         return 2
     return 0

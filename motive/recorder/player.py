@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ from mcap.reader import make_reader
 from motive.bus import Bus
 from motive.keys import KeySpace, QoS
 from motive.recorder.schemas import WIRE_ENCODING
+from motive.recorder.summary import Scan, has_summary
 
 log = logging.getLogger("motive.player")
 
@@ -37,17 +39,29 @@ class PlayStats:
 
 def recording_prefix(path: str | Path) -> tuple[str, str] | None:
     """The (ns, robot) a recording was made under, from its metadata or its first wire key."""
-    with open(path, "rb") as f:
-        reader = make_reader(f)
-        for meta in reader.iter_metadata():
-            if meta.name == "motive.recording" and "ns" in meta.metadata:
-                return meta.metadata["ns"], meta.metadata.get("robot", "")
-        summary = reader.get_summary()
-        if summary:
-            for ch in summary.channels.values():
-                if ch.message_encoding == WIRE_ENCODING and ch.topic.count("/") >= 2:
-                    ns, robot, _ = ch.topic.split("/", 2)
-                    return ns, robot
+    meta: dict[str, dict[str, str]] = {}
+    topics: list[str] = []
+    if has_summary(path):
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+            summary = reader.get_summary()
+            assert summary is not None
+            topics = [c.topic for c in summary.channels.values() if c.message_encoding == WIRE_ENCODING]
+    else:
+        scan = Scan(path)
+        for _s, ch, _m in scan.messages():  # the recording's metadata comes before its messages
+            if ch.message_encoding == WIRE_ENCODING:
+                topics.append(ch.topic)
+                break
+        meta = scan.metadata
+    rec = meta.get("motive.recording", {})
+    if rec.get("ns"):
+        return rec["ns"], rec.get("robot", "")
+    for topic in topics:
+        if topic.count("/") >= 2:
+            ns, robot, _ = topic.split("/", 2)
+            return ns, robot
     return None
 
 
@@ -132,12 +146,18 @@ class Player:
             self.stats.elapsed = time.monotonic() - started
         return self.stats
 
-    def _play_once(self, stop: threading.Event) -> None:
+    def _messages(self) -> Iterator[tuple[Any, Any, Any]]:
+        """Wire-channel messages in log-time order (file order if the file has no summary)."""
+        if not has_summary(self.path):
+            log.warning("%s has no summary (recorder killed?): playing what is readable", self.path)
+            for item in Scan(self.path).messages():
+                if item[1].message_encoding == WIRE_ENCODING and self._selected(item[1].topic):
+                    yield item
+            return
         with open(self.path, "rb") as f:
             reader = make_reader(f)
             summary = reader.get_summary()
-            if summary is None:
-                raise ValueError(f"{self.path}: no summary section (was the recording finished?)")
+            assert summary is not None
             topics = [
                 ch.topic
                 for ch in summary.channels.values()
@@ -146,23 +166,26 @@ class Player:
             if not topics:
                 log.warning("%s: no channel matches the key filter", self.path)
                 return
-            t0_log: int | None = None
-            t0 = 0.0
-            for _schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
-                if channel.message_encoding != WIRE_ENCODING:
-                    continue
-                if t0_log is None:
-                    t0_log, t0 = message.log_time, time.monotonic()
-                due = t0 + (message.log_time - t0_log) / 1e9 / self.speed
-                wait = due - time.monotonic()
-                if wait > 0 and stop.wait(wait):
-                    return
-                if stop.is_set():
-                    return
-                lag = time.monotonic() - due
-                if lag > self.stats.max_lag:
-                    self.stats.max_lag = lag
-                key = channel.metadata.get("key", channel.topic)
-                self._publisher(key, remap_key(key, self.ns, self.robot)).put(message.data)
-                self.stats.published += 1
-                self.stats.per_key[key] = self.stats.per_key.get(key, 0) + 1
+            for item in reader.iter_messages(topics=topics, log_time_order=True):
+                if item[1].message_encoding == WIRE_ENCODING:
+                    yield item
+
+    def _play_once(self, stop: threading.Event) -> None:
+        t0_log: int | None = None
+        t0 = 0.0
+        for _schema, channel, message in self._messages():
+            if t0_log is None:
+                t0_log, t0 = message.log_time, time.monotonic()
+            due = t0 + (message.log_time - t0_log) / 1e9 / self.speed
+            wait = due - time.monotonic()
+            if wait > 0 and stop.wait(wait):
+                return
+            if stop.is_set():
+                return
+            lag = time.monotonic() - due
+            if lag > self.stats.max_lag:
+                self.stats.max_lag = lag
+            key = channel.metadata.get("key", channel.topic)
+            self._publisher(key, remap_key(key, self.ns, self.robot)).put(message.data)
+            self.stats.published += 1
+            self.stats.per_key[key] = self.stats.per_key.get(key, 0) + 1

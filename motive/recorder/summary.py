@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+import logging
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
+from mcap.records import Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+
+log = logging.getLogger("motive.recorder")
 
 
 @dataclass
@@ -32,19 +39,67 @@ class RecordingInfo:
     compression: list[str]
     channels: list[ChannelInfo]
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    truncated: bool = False  # no summary (the recorder was killed): figures from a scan
 
     @property
     def duration(self) -> float:
         return max(0.0, (self.end_ns - self.start_ns) / 1e9)
 
 
+class Scan:
+    """The records of an MCAP file read front to back, stopping quietly where it is cut off.
+
+    For recordings without a summary (a recorder killed with SIGKILL): every complete chunk
+    before the cut is readable (the recorder flushes its chunk every few seconds).
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, Channel] = {}
+        self.metadata: dict[str, dict[str, str]] = {}
+        self.error = ""
+
+    def messages(self) -> Iterator[tuple[Schema | None, Channel, Message]]:
+        with open(self.path, "rb") as f:
+            records = StreamReader(f).records
+            while True:
+                try:
+                    record = next(records)
+                except StopIteration:
+                    return
+                except (McapError, EOFError, ValueError, OSError) as exc:  # cut off mid-record
+                    self.error = f"{type(exc).__name__} {exc}".strip()
+                    return
+                if isinstance(record, Schema):
+                    self.schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    self.channels[record.id] = record
+                elif isinstance(record, Metadata):
+                    self.metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Message) and record.channel_id in self.channels:
+                    ch = self.channels[record.channel_id]
+                    yield self.schemas.get(ch.schema_id), ch, record
+
+
+def has_summary(path: str | Path) -> bool:
+    try:
+        with open(path, "rb") as f:
+            return make_reader(f).get_summary() is not None
+    except (McapError, EOFError, ValueError):
+        return False
+
+
 def read_info(path: str | Path) -> RecordingInfo:
     path = Path(path)
+    if not path.exists():
+        raise ValueError(f"{path}: no such file")
+    if not has_summary(path):
+        return _scan_info(path)
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
-        if summary is None:
-            raise ValueError(f"{path}: no summary section (was the recording finished?)")
+        assert summary is not None
         stats = summary.statistics
         counts = stats.channel_message_counts if stats else {}
         channels = []
@@ -74,6 +129,34 @@ def read_info(path: str | Path) -> RecordingInfo:
         )
 
 
+def _scan_info(path: Path) -> RecordingInfo:
+    scan = Scan(path)
+    counts: dict[int, int] = {}
+    start = end = 0
+    for _s, ch, msg in scan.messages():
+        counts[ch.id] = counts.get(ch.id, 0) + 1
+        start = msg.log_time if not start else min(start, msg.log_time)
+        end = max(end, msg.log_time)
+    if not scan.channels and scan.error:
+        raise ValueError(f"{path}: not a readable MCAP file ({scan.error})")
+    channels = [
+        ChannelInfo(
+            topic=ch.topic,
+            message_encoding=ch.message_encoding,
+            schema=scan.schemas[ch.schema_id].name if ch.schema_id in scan.schemas else "",
+            schema_encoding=scan.schemas[ch.schema_id].encoding if ch.schema_id in scan.schemas else "",
+            count=counts.get(cid, 0),
+            role=ch.metadata.get("role", ""),
+        )
+        for cid, ch in sorted(scan.channels.items())
+    ]
+    return RecordingInfo(
+        path=str(path), size=path.stat().st_size, start_ns=start, end_ns=end,
+        messages=sum(counts.values()), chunks=0, compression=[], channels=channels,
+        metadata=scan.metadata, truncated=True,
+    )
+
+
 def format_info(info: RecordingInfo) -> str:
     from datetime import UTC, datetime
 
@@ -81,10 +164,12 @@ def format_info(info: RecordingInfo) -> str:
         return datetime.fromtimestamp(ns / 1e9, UTC).isoformat(timespec="milliseconds") if ns else "-"
 
     lines = [
-        f"file:        {info.path} ({info.size / 1e6:.2f} MB)",
+        f"file:        {info.path} ({info.size / 1e6:.2f} MB)"
+        + ("  TRUNCATED: no summary (recorder killed?); figures from a scan" if info.truncated else ""),
         f"duration:    {info.duration:.3f} s ({ts(info.start_ns)} .. {ts(info.end_ns)})",
-        f"messages:    {info.messages} in {len(info.channels)} channels, {info.chunks} chunks "
-        f"({', '.join(info.compression) or 'none'})",
+        f"messages:    {info.messages} in {len(info.channels)} channels"
+        + ("" if info.truncated else
+           f", {info.chunks} chunks ({', '.join(info.compression) or 'none'})"),
     ]
     for name, meta in info.metadata.items():
         lines.append(f"{name + ':':<13}" + ", ".join(f"{k}={v}" for k, v in meta.items()))

@@ -100,6 +100,7 @@ class Recorder:
         image_format: str = "jpeg",  # jpeg, png, or none (no foxglove image view)
         json_views: bool = True,
         chunk_size: int = 1 << 20,
+        flush_period: float = 2.0,  # s: close the open chunk and flush the file at least this often
     ) -> None:
         self.bus = bus
         self.output = Path(output)
@@ -107,6 +108,7 @@ class Recorder:
         self.image_format = image_format
         self.json_views = json_views
         self.chunk_size = chunk_size
+        self.flush_period = flush_period
         self.stats = RecorderStats()
         self._q: queue.Queue[tuple[str, bytes, int, int] | None] = queue.Queue(queue_size)
         self._lock = threading.Lock()
@@ -151,6 +153,7 @@ class Recorder:
                 "started_unix": f"{time.time():.6f}",
             },
         )
+        self._fh.flush()  # header and metadata on disk at once: a killed recorder leaves a scan-able file
         self.stats.started = time.monotonic()
         self._thread = threading.Thread(target=self._run, name="mcap-writer", daemon=True)
         self._thread.start()
@@ -220,15 +223,38 @@ class Recorder:
 
     # --- writer thread --------------------------------------------------------
     def _run(self) -> None:
+        # A slow stream may take minutes to fill a chunk: flushing every ``flush_period`` bounds
+        # what a crash (SIGKILL, power loss) can cost; the readable part stays playable.
+        last_flush = time.monotonic()
+        dirty = False
         while True:
-            item = self._q.get()
+            try:
+                item = self._q.get(timeout=min(0.5, self.flush_period))
+            except queue.Empty:
+                item = False
             if item is None:
                 return
-            try:
-                self._write(*item)
-            except Exception:  # noqa: BLE001 - the writer thread must survive anything
-                self.stats.errors += 1
-                log.exception("could not write a sample on '%s'", item[0])
+            if item:
+                try:
+                    self._write(*item)
+                    dirty = True
+                except Exception:  # noqa: BLE001 - the writer thread must survive anything
+                    self.stats.errors += 1
+                    log.exception("could not write a sample on '%s'", item[0])
+            if dirty and time.monotonic() - last_flush >= self.flush_period:
+                self._flush()
+                last_flush, dirty = time.monotonic(), False
+
+    def _flush(self) -> None:
+        flush = getattr(self._writer, "flush", None)  # mcap >= 1.2: ends the chunk in progress
+        try:
+            if flush is not None:
+                flush()
+            elif self._fh is not None:
+                self._fh.flush()
+        except Exception:  # noqa: BLE001
+            self.stats.errors += 1
+            log.exception("could not flush %s", self.output)
 
     def _keyspace(self, key: str) -> KeySpace | None:
         prefix = "/".join(key.split("/", 2)[:2])

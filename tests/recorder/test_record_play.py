@@ -143,3 +143,23 @@ def test_record_duration_and_info_of_an_empty_recording(stack: Stack, tmp_path: 
     assert info.returncode == 0 and "messages:    0" in info.stdout
     missing = run_motive(stack, "info", str(tmp_path / "nope.mcap"))
     assert missing.returncode == 2 and "nope.mcap" in missing.stderr
+
+
+def test_a_killed_recorder_leaves_a_readable_playable_file(stack: Stack, tmp_path: Path) -> None:
+    import os
+    import signal
+
+    first, second = tmp_path / "killed.mcap", tmp_path / "replayed.mcap"
+    start_record(stack, "rec1", first)
+    sent = _publish_sequence(stack)
+    time.sleep(3.0)  # the recorder flushes its open chunk every 2 s
+    os.killpg(stack.procs["rec1"].popen.pid, signal.SIGKILL)
+    stack.procs["rec1"].popen.wait(10)
+    info = run_motive(stack, "info", str(first))
+    assert info.returncode == 0, info.stderr
+    assert "TRUNCATED" in info.stdout and f"messages:    {2 * len(sent)} in" in info.stdout
+    start_record(stack, "rec2", second)
+    played = run_motive(stack, "play", str(first), "--speed", "5")
+    assert played.returncode == 0, played.stderr
+    assert stack.stop("rec2") == 0
+    assert [(k, p) for k, p, _ in wire_messages(second)] == sent
