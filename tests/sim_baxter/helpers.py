@@ -50,6 +50,13 @@ class Driver:
         self.events = bus.inbox(K.SIM_EVENTS, 10000)
         self.seen_events: list = []
         self.tick = -1
+        # declared up front, as an executive does: the first put on a freshly declared
+        # publisher may reach the sim after an ack sent right behind it
+        for limb in ("right", "left", "head"):
+            bus.publisher(K.CMD_JOINTS, limb=limb)
+        for side in ("right", "left"):
+            bus.publisher(K.CMD_GRIPPER, side=side)
+        bus.publisher(K.CMD_SAY)
 
     def first(self, timeout: float = 30.0) -> int:
         """Wait for the first clock (a sim started before this subscribed republishes on ack)."""
@@ -128,14 +135,18 @@ class IK:
             p.resetJointState(self.body, self.joints[n][0], q, physicsClientId=self.c)
         lo = [self.joints[n][1] for n in self.movable]
         hi = [self.joints[n][2] for n in self.movable]
-        sol = p.calculateInverseKinematics(
-            self.body, self.link[f"{side}_gripper"], pos, p.getQuaternionFromEuler([np.pi, 0, yaw]),
-            lowerLimits=lo, upperLimits=hi, jointRanges=[h - lo_ for lo_, h in zip(lo, hi, strict=True)],
-            restPoses=[q_now[n] for n in self.movable], maxNumIterations=200, residualThreshold=1e-4,
-            physicsClientId=self.c)
-        d = dict(zip(self.movable, sol, strict=True))
         names = [f"{side}_{j}" for j in ARM]
-        return names, [float(np.clip(d[n], self.joints[n][1], self.joints[n][2])) for n in names]
+        for _ in range(5):  # re-solve from the last solution: pybullet's IK converges in steps
+            sol = p.calculateInverseKinematics(
+                self.body, self.link[f"{side}_gripper"], pos, p.getQuaternionFromEuler([np.pi, 0, yaw]),
+                lowerLimits=lo, upperLimits=hi, jointRanges=[h - lo_ for lo_, h in zip(lo, hi, strict=True)],
+                restPoses=[q_now[n] for n in self.movable], maxNumIterations=200, residualThreshold=1e-5,
+                physicsClientId=self.c)
+            d = dict(zip(self.movable, sol, strict=True))
+            for n in names:
+                p.resetJointState(self.body, self.joints[n][0], float(np.clip(d[n], *self.joints[n][1:])),
+                                  physicsClientId=self.c)
+        return names, [p.getJointState(self.body, self.joints[n][0], physicsClientId=self.c)[0] for n in names]
 
 
 def move_to(drv: Driver, ik: IK, pos: np.ndarray, ticks: int = 3, waypoints: int = 1, side: str = "right") -> None:

@@ -244,3 +244,63 @@ def test_finger_gaps_by_ray_casts() -> None:
         assert abs(got[0.0][0] - 0.040) < 0.001 and abs(got[1.0][0] - 0.072) < 0.001, got
     finally:
         sim.close()
+
+
+def test_the_task_chain_physically(tmp_path: Path) -> None:
+    """Pick green -> assembly area; orange onto it (snaps); the piece -> storage; supply refills.
+    Joint targets from the test's own IK, the arm driven by the sim's joint control."""
+    from motive.messages import GripperCommand, JointCommand
+    from tests.sim_baxter.helpers import IK
+
+    sim = _sim(tmp_path, light={"decay_per_tick": 0.0})
+    ik = IK()
+
+    def pos(name: str) -> np.ndarray:
+        return np.array(p.getBasePositionAndOrientation(sim.world.objects[name].body, physicsClientId=sim.cid)[0])
+
+    def go(target, ticks: float = 2.0, n: int = 2) -> None:  # noqa: ANN001
+        start = sim.robot.link_pose("right_gripper")[0]
+        for a in np.linspace(0, 1, n + 1)[1:]:
+            names, q, _, _ = sim.robot.joint_states()
+            jn, jv = ik.solve((start + (np.asarray(target) - start) * a).tolist(), dict(zip(names, q, strict=True)))
+            sim.joint_command(JointCommand(tick=0, limb="right", mode="position", names=jn, values=jv, speed=0.5), "right")
+            _tick(sim, max(1, int(ticks / n)))
+
+    def grip(action: str) -> None:
+        sim.gripper_command(GripperCommand(tick=0, side="right", action=action), "right")
+        _tick(sim)
+
+    def pick(name: str) -> None:
+        g = pos(name)
+        grip("open")
+        go(g + [0, 0, 0.12])
+        go(g, 3, 3)
+        grip("close")
+        go(g + [0, 0, 0.15])
+        assert sim.grasper.holding("right") == name
+
+    def place(xy, z: float) -> None:  # noqa: ANN001
+        go([xy[0], xy[1], z + 0.12])
+        go([xy[0], xy[1], z], 3, 3)
+        grip("open")
+        go([xy[0], xy[1], z + 0.12])
+
+    try:
+        pick("green_brick_1")
+        place([0.72, -0.20], -0.157)  # the assembly area
+        assert sim.pieces.in_area("assembly_area", set()) == ["green_brick_1"]
+        pick("orange_brick_1")
+        g = pos("green_brick_1")
+        place(g[:2], -0.116)  # on top of the green brick
+        t = sim.truth(sim.tick)
+        assert t.assembled == 1 and t.stored == 0
+        pick("orange_brick_1")  # the piece, by its top brick
+        assert pos("green_brick_1")[2] > -0.10  # the green one comes along
+        place([0.62, -0.40], -0.115)  # the storage area
+        t = sim.truth(sim.tick)
+        assert t.stored == 1 and t.assembled == 1, t
+        kinds = [e.kind for e in sim.take_events()]
+        assert "assembled" in kinds and kinds.count("brick_supplied") == 2, kinds
+        assert t.bricks_on_table == 2
+    finally:
+        sim.close()
