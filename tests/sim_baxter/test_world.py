@@ -304,3 +304,42 @@ def test_the_task_chain_physically(tmp_path: Path) -> None:
         assert t.bricks_on_table == 2
     finally:
         sim.close()
+
+
+def test_everything_in_the_bootstrap_scene_is_pushable() -> None:
+    """The closed gripper sweeping along +x through each object pushes it (section 4.2).
+
+    The closed finger tips are 0.026 m apart: an object narrower than that, centred on the
+    gripper, passes between them; so the sweep is offset sideways by 0.02 m to hit it with
+    one finger (the contract says so)."""
+    from motive.messages import GripperCommand, JointCommand
+    from tests.sim_baxter.helpers import IK
+
+    sim = Sim(SimConfig(cameras=False), load_scenario(scenario_path("bootstrap")))
+    ik = IK()
+
+    def pos(name: str) -> np.ndarray:
+        return np.array(p.getBasePositionAndOrientation(sim.world.objects[name].body, physicsClientId=sim.cid)[0])
+
+    def go(target, ticks: int = 2, n: int = 2) -> None:  # noqa: ANN001
+        start = sim.robot.link_pose("right_gripper")[0]
+        for a in np.linspace(0, 1, n + 1)[1:]:
+            names, q, _, _ = sim.robot.joint_states()
+            jn, jv = ik.solve((start + (np.asarray(target) - start) * a).tolist(), dict(zip(names, q, strict=True)))
+            sim.joint_command(JointCommand(tick=0, limb="right", mode="position", names=jn, values=jv, speed=0.4), "right")
+            _tick(sim, max(1, ticks // n))
+
+    try:
+        sim.gripper_command(GripperCommand(tick=0, side="right", action="close"), "right")
+        for name in ("orange_block", "box", "button", "green_block"):
+            before = pos(name)
+            dy = 0.02 if sim.world.objects[name].size[1] < 0.03 else 0.0
+            go(before + [-0.07, dy, 0.10])
+            go(before + [-0.07, dy, -0.005], 2, 2)
+            go(before + [0.05, dy, -0.005], 3, 3)  # sweep 12 cm forward through it
+            after = pos(name)
+            go(after + [0, 0, 0.12], 2, 1)
+            assert after[0] - before[0] > 0.015 and np.linalg.norm(after[:2] - before[:2]) > 0.025, (name, before, after)
+            assert not sim.grasper.holding("right")
+    finally:
+        sim.close()
