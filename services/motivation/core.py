@@ -170,6 +170,7 @@ class Motivation:
             changed = {k for k, v in env.items() if k not in prev or prev[k] != v}
             changed |= {k for k in prev if k not in env}
         view, sel = self.graph.step(weighted, env, prev, changed)
+        graph_errors = self._graph_errors(tick) if self.graph.table.errors else []
         # 4. events: goals reached, drives reduced
         events: list[MotivationEvent] = []
         rising_idx = view.rising()
@@ -235,7 +236,7 @@ class Motivation:
                                 detail=dict(item.detail))
             )
         # the state of this step
-        state = self._state(tick, values, view, sel, errors)
+        state = self._state(tick, values, view, sel, errors + graph_errors)
         self.prev_env = env
         self.last_tick = tick
         self.selected_before = sel.goal
@@ -246,7 +247,24 @@ class Motivation:
                 self.error_log[e] = n + 1
                 if n == 0:
                     log.warning("tick %d: %s", tick, e)
-        return StepResult(state, events, writes, errors)
+        return StepResult(state, events, writes, errors + graph_errors)
+
+    def _graph_errors(self, tick: int) -> list[str]:
+        """The predicate/context errors of this step, each logged the first time it happens."""
+        t = self.graph.table
+        cur: dict[str, list[str]] = {}
+        for i, msg in t.errors.items():
+            gid = self.graph.ids[int(self.graph._owner[i])]
+            cur.setdefault(f"goal expression {t.exprs[i].source!r}: {msg}", []).append(gid)
+        out = []
+        for key, gids in sorted(cur.items()):
+            shown = ", ".join(sorted(gids)[:5]) + (" ..." if len(gids) > 5 else "")
+            out.append(f"{key} (goal {shown})")
+            if key not in self.error_log:
+                self.error_log[key] = 1
+                self.errors += 1
+                log.warning("tick %d: %s (goal %s)", tick, key, shown)
+        return out
 
     def _state(self, tick: int, values: list[Any], view: Any, sel: Any,
                errors: list[str]) -> MotivationState:

@@ -566,19 +566,14 @@ class DriveGoalGraph:
         ok = np.ones(len(self.ids), dtype=bool)
         if len(self._ctx_idx):
             np.logical_and.at(ok, self._ctx_owner, vals[self._ctx_idx])
+        # a predicate that cannot be evaluated counts as not reached (the goal stays available
+        # if its context holds); the error is reported in the state and logged
         achieved = vals[self._pred_idx].copy()
-        if t.errors:
-            bad = [self._owner[i] for i in t.errors if self.pred_i[self._owner[i]] == i]
-            if bad:
-                ok[bad] = False
         self._achieved = achieved
         self._ok = ok
 
     def reason(self, gi: int, values: np.ndarray, errors: Mapping[int, str]) -> str:
         """Why goal ``gi`` is not available ("" if its context holds and no error)."""
-        p = self.pred_i[gi]
-        if p in errors:
-            return f"predicate error: {errors[p]}"
         for ci, r in self.ctx_i[gi]:
             if not values[ci]:
                 return f"{r} (context error: {errors[ci]})" if ci in errors else r

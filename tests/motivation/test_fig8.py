@@ -205,3 +205,16 @@ def test_a_tick_going_back_resets_the_step_state_and_replays_identically():
     second = [msgspec.to_builtins(m.step(p).state) for p in frames]
     assert m.graph.edges == edges  # nothing was learned in between
     assert first == second
+
+
+def test_a_predicate_that_cannot_be_evaluated_counts_as_not_reached_and_is_reported():
+    m = motivation()
+    p = Percept(tick=0, stamp=0.0, scalars={k: v for k, v in dict(
+        BASE, human_present=1.0, verifier_present=1.0, assembled_in_gripper=1.0, holding=1.0,
+        gripper_free=0.0).items() if k != "piece_shown_to_human"}, objects=[], humans=[])
+    res = m.step(p)
+    g = by_id(res.state)
+    assert g["G6"].available and res.state.selected_goal == "G6"  # still pursued
+    assert "G6" not in res.state.achieved
+    assert "unknown name 'piece_shown_to_human'" in res.state.reason
+    assert any("piece_shown_to_human" in e for e in res.errors)
