@@ -343,3 +343,42 @@ def test_everything_in_the_bootstrap_scene_is_pushable() -> None:
             assert not sim.grasper.holding("right")
     finally:
         sim.close()
+
+
+def test_camera_info_projects_known_points_onto_the_images() -> None:
+    """CameraInfo (intrinsics + optical-frame pose in base) maps a badge and a brick to where
+    cv2.aruco and the colour blob find them; the depth there is the metric z-distance."""
+    import cv2
+
+    from services.sim_baxter import humans
+
+    sim = Sim(SimConfig(), load_scenario(scenario_path("operational")))
+    try:
+        humans.place(sim.cid, sim.bodies["verifier"], True, False)
+        (cinfo, cimg), (hinfo, himg) = sim.render(0)
+
+        def project(info, x: np.ndarray) -> np.ndarray:  # noqa: ANN001
+            rot = np.array(p.getMatrixFromQuaternion(info.pose.orientation)).reshape(3, 3)
+            xc = rot.T @ (x - np.array(info.pose.position))
+            return np.array([info.fx * xc[0] / xc[2] + info.cx, info.fy * xc[1] / xc[2] + info.cy, xc[2]])
+
+        badge = np.array(p.getBasePositionAndOrientation(sim.bodies["verifier"].parts[3][0], physicsClientId=sim.cid)[0])
+        badge_front = badge - [humans.BADGE_SIZE / 2, 0, 0]
+        rgb = np.frombuffer(himg.data, np.uint8).reshape(240, 320, 3)
+        det = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50),
+                                      cv2.aruco.DetectorParameters())
+        corners, ids, _ = det.detectMarkers(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY))
+        assert ids is not None and list(ids.ravel()) == [humans.BADGE_ID["verifier"]]
+        assert np.linalg.norm(project(hinfo, badge_front)[:2] - corners[0][0].mean(0)) < 1.5
+
+        top = np.array(p.getBasePositionAndOrientation(sim.world.objects["green_brick_1"].body,
+                                                       physicsClientId=sim.cid)[0]) + [0, 0, 0.02]
+        img = np.frombuffer(cimg.data, np.uint8).reshape(240, 320, 3).astype(int)
+        green = (img[:, :, 1] > img[:, :, 0] + 60) & (img[:, :, 1] > img[:, :, 2] + 40)
+        ys, xs = np.nonzero(green)
+        u, v, z = project(cinfo, top)
+        assert abs(xs.mean() - u) < 2.5 and abs(ys.mean() - v) < 2.5, ((u, v), (xs.mean(), ys.mean()))
+        depth = np.frombuffer(cimg.depth, "<f4").reshape(240, 320)
+        assert abs(depth[int(round(v)), int(round(u))] - z) < 0.003
+    finally:
+        sim.close()
