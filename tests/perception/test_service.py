@@ -5,10 +5,11 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import msgpack
 import pytest
 
 from motive.keys import CAMERA_IMAGE, CAMERA_INFO, CLOCK, GRIPPER, JOINTS, PERCEPT, RANGE
-from motive.messages import Clock, GripperState, Image, JointState, RangeState, encode
+from motive.messages import Clock, GripperState, Image, JointState, RangeState, encode, to_builtins
 from services.perception.percept import SCALARS
 from tests.perception.scenes import CEILING, HEAD, World
 
@@ -50,16 +51,20 @@ def test_service_publishes_percepts_and_survives_bad_frames(stack, tmp_path: Pat
                          encoding="rgb8", data=b"\x00" * 100, depth_encoding="32FC1",
                          depth=ceiling[0].depth)
         got = {}
-        for k in range(4):
+        for k in range(6):
             override = None
             if k == 2:
                 bad_size.tick = k
                 override = encode(bad_size)
+            if k >= 4:  # an encoding the contract does not know: rejected by the decoder
+                raw = to_builtins(ceiling[0])
+                raw.update(tick=k, encoding="yuv422")
+                override = msgpack.packb(raw)
             _publish_tick(bus, k, ceiling, head, override)
             item = inbox.get(timeout=10)
             assert item is not None, stack.procs["perception"].log()[-3000:]
             got[item.msg.tick] = item.msg
-        assert sorted(got) == [0, 1, 2, 3]
+        assert sorted(got) == [0, 1, 2, 3, 4, 5]
         p = got[1]
         assert set(p.scalars) == set(SCALARS)
         assert p.scalars["in_storage"] == 1.0 and p.scalars["pieces_in_storage"] == 1.0
@@ -72,6 +77,9 @@ def test_service_publishes_percepts_and_survives_bad_frames(stack, tmp_path: Pat
         assert "ceiling" in got[2].stale
         assert got[2].scalars["pieces_in_storage"] == 1.0
         assert got[3].stale == []
+        # rejected frames never reach perception: tick 4 uses the frame of tick 3 (one tick
+        # old is within stale_ticks), tick 5 has nothing newer than two ticks: stale
+        assert got[4].stale == [] and "ceiling" in got[5].stale
         # a tick with no sensors at all: everything stale, still a percept
         bus.publish(CLOCK, Clock(tick=10, sim_time=10.0, wall_time=time.time(), mode="lockstep",
                                  tick_period=1.0))
@@ -81,4 +89,5 @@ def test_service_publishes_percepts_and_survives_bad_frames(stack, tmp_path: Pat
     assert stack.procs["perception"].alive()
     log = stack.procs["perception"].log()
     assert "corrupt" in log
+    assert "rejected" in log and "encoding" in log
     assert stack.stop("perception") == 0
