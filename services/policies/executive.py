@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import msgspec
+import numpy as np
 
 from motive.messages import PolicyStatus, WorldModelError
 from services.policies.exploration import ExploreConfig, Explorer, NoveltyFn
@@ -54,6 +55,17 @@ from services.policies.world_model import WorldModel, action_vector
 log = logging.getLogger("policies.executive")
 
 USES_HELD = ("put_object_in", "show_object", "set_down")
+AREAS = ("storage_area", "assembly_area", "basket")
+
+
+def inside(obs: Observation, o: Any) -> str:
+    """The area (storage, assembly, basket) whose footprint holds the object's centre, or ''."""
+    for a in obs.objects():
+        if a.cls in AREAS and a.track_id != o.track_id:
+            half = np.array(a.size[:2]) / 2
+            if np.all(np.abs(np.array(o.position[:2]) - np.array(a.position[:2])) <= half):
+                return a.cls
+    return ""
 
 
 class ExecutiveConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
@@ -71,6 +83,10 @@ class ExecutiveConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     learn_every: int = 1  # world-model and utility-model updates every N ticks
     store_every: int = 25  # store learning utility models in LTM every N updates
     table_z: float = -0.18  # m, default table height in the base frame
+    policy_preference: list[str] = msgspec.field(
+        default_factory=lambda: ["press_object", "put_object_in", "grasp_object", "show_object",
+                                 "ask_nicely", "push_object", "follow_utility_model", "explore"]
+    )  # breaks ties between policies of equal success rate (first wins)
 
 
 @dataclass
@@ -146,6 +162,50 @@ class Executive:
         params.pop("policy", None)
         return params
 
+    def _bind(self, skill: str, params: dict[str, Any], obs: Observation) -> tuple[str, dict[str, Any]]:
+        """Domain rules that turn the LTM's hints into concrete skill parameters (documented above)."""
+        params = dict(params)
+        held = str(self.held.get("cls", ""))
+        obj = params.get("object")
+        if obj == "brick" and not (skill in ("put_object_in",) and obs.holding):
+            order = (["orange_brick", "green_brick"] if obs.scalar("piece_in_assembly_area") > 0.5
+                     else ["green_brick", "orange_brick"])
+            o = self._pick(obs, order, avoid_inside=True)
+            params["object"] = o.cls if o is not None else order[0]
+            if o is not None:
+                params["track_id"] = o.track_id
+        elif obj == "assembled_piece" and not (skill == "put_object_in" and obs.holding):
+            from_storage = params.get("place") != "storage_area"
+            pieces = obs.objects("assembled_piece")
+            pref = [o for o in pieces if (inside(obs, o) == "storage_area") == from_storage]
+            if pref or pieces:
+                params["track_id"] = (pref or pieces)[0].track_id
+        if skill == "put_object_in":
+            place = params.get("place", "")
+            if not place:
+                return "set_down", {"table_z": self.cfg.table_z,
+                                    "held_height": float(self.held.get("size", [0, 0, 0.05])[2])}
+            if place == "assembly_area" and (held == "orange_brick" or (not obs.holding and params.get("object")
+                                                                        == "orange_brick")):
+                greens = [o for o in obs.objects("green_brick") if inside(obs, o) == "assembly_area"]
+                if greens:
+                    params["place"] = "green_brick"  # assembling: the orange goes on the green one
+            if obs.holding:
+                params.pop("object", None)
+                params.pop("track_id", None)
+        if skill == "push_object" and "to" not in params and params.get("place"):
+            params["to"] = params.pop("place")
+        if skill == "show_object" and "human" in params:
+            params.setdefault("role", params.pop("human"))
+        return skill, params
+
+    def _pick(self, obs: Observation, classes: list[str], avoid_inside: bool):
+        for c in classes:
+            objs = [o for o in obs.objects(c) if not (avoid_inside and inside(obs, o))]
+            if objs:
+                return min(objs, key=lambda o: float(np.linalg.norm(np.array(o.position[:2]) - obs.tool[:2])))
+        return None
+
     def _choose_policy(self, goal_id: str, goal: Any, obs: Observation) -> tuple[str, str, dict] | None:
         """(policy id, skill, params) for a goal, or None for exploration."""
         kn = self.knowledge
@@ -160,6 +220,8 @@ class Executive:
                 if obs.tick - self.failed_at.get((goal_id, c.policy), -10**9) < self.cfg.retry_after:
                     continue
                 score = (c.successes + 1) / (c.successes + c.failures + 2)
+                pref = self.cfg.policy_preference
+                score += 1e-6 * (len(pref) - pref.index(c.policy)) if c.policy in pref else 0.0
                 if score > best_score and kn.policy(c.policy) is not None:
                     best, best_score = c.policy, score
         if best is None and goal is not None and goal.target.get("policy"):
@@ -192,9 +254,13 @@ class Executive:
         if chosen is None:
             return Running(goal_id, "explore", "explore", None, ctx, obs.tick), None
         pid, skill, params = chosen
+        if skill in SKILLS:
+            skill, params = self._bind(skill, params, obs)
         if skill == "explore":
             return Running(goal_id, pid, "explore", None, ctx, obs.tick), None
         if skill == "utility_model":
+            if goal_id not in self.learners and goal.origin != "virtual":
+                return Running(goal_id, "explore", "explore", None, ctx, obs.tick), None  # no model yet
             lr = self.learners.get(goal_id)
             if lr is None:
                 lr = self.learners[goal_id] = UtilityLearner(self.kin, goal_id, goal, self.cfg)
@@ -380,7 +446,8 @@ class Executive:
             success = True
         if not success:
             self.failed_at[(run.goal, run.policy)] = obs.tick
-        if self.knowledge is not None and run.goal and run.kind not in ("explore",):
+        if (self.knowledge is not None and run.goal and run.kind != "explore"
+                and self.knowledge.goal(run.goal) is not None):
             self.knowledge.record(run.goal, run.policy, run.context, success, obs.tick)
         self.current = None
         try:

@@ -196,13 +196,21 @@ class ArmKinematics:
         quat_t = np.asarray(quat if quat is not None else down_quat(yaw), dtype=float)
         seeds = [np.asarray(seed, dtype=float)] if seed is not None else []
         seeds.append(self.ready)
-        best: IKResult | None = None
+        best: IKError | IKResult | None = None
+        ref = seeds[0]
         with self._lock:
+            cands: list[IKResult] = []
             for s in seeds:
-                q = self.clip(s)
-                self._set(q)
+                s = self.clip(s)
+                # the local solution (damped least squares from the seed) ...
+                q = self._dls(s.copy(), pos, quat_t, 80)
+                cands.append(self._result(q, pos, quat_t))
+                if self._good(cands[-1], 0.2):
+                    break
+                # ... and pybullet's null-space IK, refined
+                self._set(s)
                 rest = [0.0] * len(self._movable)
-                for k, qi in zip(self._arm_in_movable, q, strict=True):
+                for k, qi in zip(self._arm_in_movable, s, strict=True):
                     rest[k] = float(qi)
                 sol = pb.calculateInverseKinematics(
                     self._body, self._tool, tuple(pos), tuple(quat_t),
@@ -210,19 +218,27 @@ class ArmKinematics:
                     jointRanges=list(self._upper_all - self._lower_all), restPoses=rest,
                     maxNumIterations=100, residualThreshold=1e-5, physicsClientId=self._cid,
                 )
-                q = self.clip(np.array(sol)[self._arm_in_movable])
-                q = self._dls(q, pos, quat_t, 60)
-                self._set(q)
-                p, o = self._tool_pose()
-                res = IKResult(q, float(np.linalg.norm(pos - p)), float(np.linalg.norm(self._rot_error(o, quat_t))))
-                if best is None or res.pos_error + 0.05 * res.rot_error < best.pos_error + 0.05 * best.rot_error:
-                    best = res
-                if best.pos_error < self.tol * 0.2 and best.rot_error < self.rot_tol * 0.5:
+                q = self._dls(self.clip(np.array(sol)[self._arm_in_movable]), pos, quat_t, 60)
+                cands.append(self._result(q, pos, quat_t))
+                if any(self._good(c, 1.0) for c in cands):
                     break
+            good = [c for c in cands if self._good(c, 1.0)]
+            if good:  # the solution closest to the seed: no jumps between IK branches
+                best = min(good, key=lambda c: float(np.max(np.abs(c.q - ref))))
+            else:
+                best = min(cands, key=lambda c: c.pos_error + 0.05 * c.rot_error)
         assert best is not None
         if best.pos_error > self.tol or best.rot_error > self.rot_tol:
             raise IKError(tuple(pos), max(best.pos_error, best.rot_error * 0.1), self.tol)
         return best
+
+    def _result(self, q: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> IKResult:
+        self._set(q)
+        p, o = self._tool_pose()
+        return IKResult(q, float(np.linalg.norm(pos - p)), float(np.linalg.norm(self._rot_error(o, quat))))
+
+    def _good(self, r: IKResult, frac: float) -> bool:
+        return r.pos_error <= self.tol * frac and r.rot_error <= self.rot_tol * frac
 
     def reachable(self, pos: tuple[float, float, float], yaw: float = 0.0, seed: np.ndarray | None = None) -> bool:
         try:

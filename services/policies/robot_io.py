@@ -67,6 +67,7 @@ class RobotIO:
         self.period = 1.0
         self.stale_counts: dict[str, int] = {}
         self.novelty_failures = 0
+        self.last_q: np.ndarray | None = None
 
     # --- clock ------------------------------------------------------------------------
     def next_tick(self, timeout: float) -> int | None:
@@ -117,6 +118,7 @@ class RobotIO:
         for s in stale:
             self.stale_counts[s] = self.stale_counts.get(s, 0) + 1
         q = self.arm_q(js)
+        self.last_q = q if js is not None else None
         tool = self.kin.fk(q)[0]
         speed = 0.0
         if self._prev_tool is not None and tick == self._prev_tick + 1:
@@ -129,9 +131,16 @@ class RobotIO:
     def send(self, out: TickOutput, tick: int) -> None:
         a = out.action
         q = self.kin.clip(a.arm)
-        self._pub_joints.put(JointCommand(tick=tick, limb=self.side, mode="position",
-                                          names=list(self.kin.joint_names), values=[float(v) for v in q],
-                                          speed=float(min(1.0, max(0.05, a.speed)))))
+        speed = float(min(1.0, max(0.05, a.speed)))
+        if a.mode == "velocity" and self.last_q is not None:
+            vmax = self.kin.velocity_limit * speed
+            values = np.clip((q - self.last_q) / self.period, -vmax, vmax)
+            mode = "velocity"
+        else:
+            values, mode = q, "position"
+        self._pub_joints.put(JointCommand(tick=tick, limb=self.side, mode=mode,
+                                          names=list(self.kin.joint_names), values=[float(v) for v in values],
+                                          speed=speed))
         if a.gripper is not None:
             self._pub_gripper.put(GripperCommand(tick=tick, side=self.side, action=a.gripper))
         if a.say is not None:

@@ -74,6 +74,10 @@ class Action:
     gripper: Literal["open", "close"] | None = None
     say: tuple[str, Literal["speech", "help"]] | None = None
     tool_target: np.ndarray | None = None  # the Cartesian target behind ``arm`` (for prediction)
+    # position: the robot side ramps each joint at its own rate (a curve in Cartesian space);
+    # velocity: sent as (arm - q) / tick_period, so all joints arrive together at the end of
+    # the tick (a near-straight line for the short steps near objects)
+    mode: Literal["position", "velocity"] = "position"
 
 
 @dataclass

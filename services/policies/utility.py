@@ -98,7 +98,7 @@ class UtilityModel:
             loss = nn.functional.mse_loss(self.net(x), y)
             loss.backward()
             self.opt.step()
-            total += float(loss)
+            total += float(loss.detach())
             self.updates += 1
         mean = total / steps
         self.curve.append(mean)

@@ -83,7 +83,7 @@ class KinWorld:
                         if o.z0 - 0.01 < p[2] < o.top:
                             d = np.array(o.xy) - p[:2]
                             r = max(o.size[:2]) / 2 + 0.01
-                            if np.linalg.norm(d) < r and self.opening < 0.5:
+                            if np.linalg.norm(d) < r:
                                 n = d / max(1e-9, np.linalg.norm(d))
                                 o.xy = list(p[:2] + n * r)
                 self.q = q

@@ -27,14 +27,21 @@ class SkillConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     lift_height: float = 0.14  # lift after a grasp, above the grasp point
     grasp_depth: float = 0.5  # grasp the object at this fraction of its height below its top
     min_tool_z_above_table: float = 0.012  # the fingertips never go lower than this above the table
+    occlusion_radius: float = 0.10  # m: an object this close (xy) to the tool may be hidden by the arm
     arrive_tol: float = 0.015  # a motion arrived when the tool is this close to its target
-    phase_ticks: int = 4  # a motion that has not arrived after this many ticks is accepted as is
+    phase_ticks: int = 3  # a motion that has not arrived this many ticks after its last step is accepted as is
+    fine_velocity: bool = True  # fine steps as synchronized joint velocities (see Action.mode)
+    fine_step: float = 0.04  # m per tick near objects (descend, lift, lower, push, press)
+    max_offset: float = 0.03  # m: largest correction of a target the arm settles short of
+    free_step: float = 0.15  # m per tick in free space (approach, carry, retreat)
     speed: float = 0.7  # fraction of the joint velocity limits
     close_ticks: int = 2  # ticks to wait for holding after closing the gripper
     grasp_retries: int = 1  # re-approach after a missed grasp
     push_step: float = 0.05  # m of push per tick
     push_clearance: float = 0.05  # start a push this far behind the object's near face
-    push_height: float = 0.02  # tool height above the table while pushing
+    push_height: float = 0.01  # tool (fingertip) height above the table while pushing: contact low
+    look_pose: list[float] = msgspec.field(default_factory=lambda: [0.40, -0.50, 0.05])  # tool: arm out of the camera's view
+    push_contact: float = 0.034  # m from the tool centre to the pushed face at the end (incl. the slide)
     push_tol: float = 0.04  # a push succeeded when the object is this close to its destination
     press_depth: float = 0.012  # tool below the button's top while pressing
     show_pose: list[float] = msgspec.field(default_factory=lambda: [0.62, -0.18, 0.32])  # tool, base frame
@@ -42,8 +49,8 @@ class SkillConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     release_clearance: float = 0.012  # gap between the held piece and what it is put on
     timeout: dict[str, int] = msgspec.field(
         default_factory=lambda: {
-            "grasp_object": 18, "put_object_in": 14, "push_object": 16, "show_object": 26,
-            "press_object": 10, "ask_nicely": 12, "set_down": 8, "safe_pose": 4,
+            "grasp_object": 24, "put_object_in": 20, "push_object": 26, "show_object": 32,
+            "press_object": 16, "ask_nicely": 12, "set_down": 12, "safe_pose": 4,
         }
     )
 
@@ -114,20 +121,40 @@ class Skill:
         self.target_q = None
 
     def move(self, obs: Observation, pos: np.ndarray | list[float], gripper: str | None = None,
-             speed: float | None = None) -> Action:
-        """Command the tool to ``pos`` (gripper pointing down); IK seeded at the current posture."""
+             speed: float | None = None, fine: bool = False) -> Action:
+        """Command the tool towards ``pos`` (gripper pointing down), along a straight line.
+
+        The robot side moves each joint at its own rate, so a long joint-space move is a
+        curve in Cartesian space; the line is cut into steps of at most ``fine_step`` (near
+        objects) or ``free_step`` m, one per tick, each solved by IK from the current posture.
+        """
         pos = np.asarray(pos, dtype=float)
-        if self.target_q is None or self.target is None or np.linalg.norm(self.target - pos) > 1e-4:
-            res = self.kin.ik(pos, float(self.params.get("yaw", 0.0)), seed=obs.q)
-            self.target, self.target_q = pos, res.q
-        return Action(arm=self.target_q, speed=speed or self.cfg.speed, gripper=gripper, tool_target=pos)
+        step = self.cfg.fine_step if fine else self.cfg.free_step
+        if self.target is None or float(np.linalg.norm(self.target - pos)) > 1e-4:
+            self.target = pos
+            self.phase_budget = int(np.ceil(float(np.linalg.norm(pos - obs.tool)) / step)) + self.cfg.phase_ticks
+            self._offset = np.zeros(3)
+            self._same = 0
+        d = pos - obs.tool
+        n = float(np.linalg.norm(d))
+        goal = pos if n <= step else obs.tool + d / n * step
+        self._same = getattr(self, "_same", 0) + 1 if n <= step else 0
+        if self._same >= 2 and obs.tool_speed < 0.005 and n > self.cfg.arrive_tol * 0.5:
+            # the arm settled short of the target (sag under load, contact): aim past it
+            self._offset = np.clip(self._offset + d, -self.cfg.max_offset, self.cfg.max_offset)
+        seed = self.target_q if self.target_q is not None else obs.q
+        res = self.kin.ik(goal + (self._offset if n <= step else 0.0),
+                          float(self.params.get("yaw", 0.0)), seed=seed)
+        self.target_q = res.q
+        return Action(arm=res.q, speed=speed or self.cfg.speed, gripper=gripper, tool_target=goal,
+                      mode="velocity" if fine and self.cfg.fine_velocity else "position")
 
     def arrived(self, obs: Observation) -> bool:
-        """The current motion reached its target (or ran its phase_ticks, then accepted)."""
+        """The current motion reached its target (or ran out of its tick budget, then accepted)."""
         if self.target is None:
             return True
         close = float(np.linalg.norm(obs.tool - self.target)) < self.cfg.arrive_tol
-        return close or self.phase_ticks > self.cfg.phase_ticks
+        return close or self.phase_ticks > getattr(self, "phase_budget", self.cfg.phase_ticks)
 
     def hold(self, obs: Observation, gripper: str | None = None) -> Action:
         return Action(arm=obs.q.copy(), speed=self.cfg.speed, gripper=gripper, tool_target=obs.tool.copy())

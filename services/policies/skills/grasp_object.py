@@ -30,7 +30,11 @@ class GraspObject(Skill):
         return self.phase in ("close", "lift")
 
     def _update_object(self, obs: Observation, required: bool) -> None:
+        """Re-aim at the object, but only while the arm does not hide it from the ceiling camera."""
         o = self.find(obs, self.cls, self.track_id) if not required else self.need(obs, self.cls, self.track_id)
+        if (o is not None and self.obj_pos is not None
+                and float(np.linalg.norm(obs.tool[:2] - np.array(o.position[:2]))) < self.cfg.occlusion_radius):
+            return  # the arm is over it: its blob is partly occluded, keep the last good fix
         if o is not None:
             self.track_id = o.track_id
             self.obj_pos = np.array(o.position, dtype=float)
@@ -42,6 +46,14 @@ class GraspObject(Skill):
         table = self.obj_pos[2] - h
         z = max(self.obj_pos[2] - self.cfg.grasp_depth * h, table + self.cfg.min_tool_z_above_table)
         return np.array([self.obj_pos[0], self.obj_pos[1], z])
+
+    def clear_point(self, obs: Observation) -> np.ndarray:
+        """Up and back towards the robot, out of the ceiling camera's line of sight."""
+        assert self.obj_pos is not None
+        back = self.kin.ready_pos[:2] - self.obj_pos[:2]
+        n = float(np.linalg.norm(back))
+        xy = self.obj_pos[:2] + (back / n * self.cfg.occlusion_radius * 1.5 if n > 1e-6 else 0.0)
+        return np.array([xy[0], xy[1], self.obj_pos[2] + self.cfg.approach_height])
 
     def above(self) -> np.ndarray:
         assert self.obj_pos is not None
@@ -58,36 +70,42 @@ class GraspObject(Skill):
             self._update_object(obs, required=False)  # re-aim while the object is in view
             if self.arrived(obs) and float(np.linalg.norm(obs.tool[:2] - self.obj_pos[:2])) < 0.02:
                 self.set_phase("descend")
-                return self.running(self.move(obs, self.grasp_point(), gripper="open"))
+                return self.running(self.move(obs, self.grasp_point(), gripper="open", fine=True))
             if self.phase_ticks > self.cfg.phase_ticks:
                 self.set_phase("descend")
-                return self.running(self.move(obs, self.grasp_point(), gripper="open"))
+                return self.running(self.move(obs, self.grasp_point(), gripper="open", fine=True))
             return self.running(self.move(obs, self.above(), gripper="open"))
         if self.phase == "descend":
             if obs.between_pads or self.arrived(obs):
                 self.set_phase("close")
                 return self.running(self.hold(obs, gripper="close"), "reflex: object between pads"
                                     if obs.between_pads else "descent arrived")
-            return self.running(self.move(obs, self.grasp_point(), gripper="open"))
+            return self.running(self.move(obs, self.grasp_point(), gripper="open", fine=True))
         if self.phase == "close":
             if obs.holding:
                 self.held = {"cls": self.cls, "size": self.obj_size, "track_id": self.track_id}
                 self.set_phase("lift")
                 lift = self.grasp_point() + np.array([0, 0, self.cfg.lift_height])
-                return self.running(self.move(obs, lift, gripper="close"))
+                return self.running(self.move(obs, lift, gripper="close", fine=True))
             if self.phase_ticks >= self.cfg.close_ticks:
                 if self.retries < self.cfg.grasp_retries:
                     self.retries += 1
-                    self.set_phase("approach")
-                    self._update_object(obs, required=False)
-                    return self.running(self.move(obs, self.above(), gripper="open"), "missed, retrying")
+                    self.set_phase("clear")
+                    return self.running(self.move(obs, self.clear_point(obs), gripper="open"), "missed, retrying")
                 return self.failure(self.hold(obs, gripper="open"), "closed but not holding")
             return self.running(self.hold(obs, gripper="close"))
+        if self.phase == "clear":  # move out of the camera's way, then look again
+            if self.arrived(obs):
+                self.obj_pos = None
+                self._update_object(obs, required=True)
+                self.set_phase("approach")
+                return self.running(self.move(obs, self.above(), gripper="open"))
+            return self.running(self.move(obs, self.clear_point(obs), gripper="open"))
         if self.phase == "lift":
             lift = self.grasp_point() + np.array([0, 0, self.cfg.lift_height])
             if not obs.holding:
                 return self.failure(self.hold(obs, gripper="open"), "dropped the object while lifting")
             if self.arrived(obs):
                 return self.success(self.hold(obs, gripper="close"), f"holding {self.cls}")
-            return self.running(self.move(obs, lift, gripper="close"))
+            return self.running(self.move(obs, lift, gripper="close", fine=True))
         return self.failure(self.hold(obs), f"unknown phase {self.phase}")

@@ -41,22 +41,22 @@ class PressObject(Skill):
             return self.running(self.move(obs, self._above(), "close"))
         if self.phase == "above":
             o = self.find(obs, self.cls)
-            if o is not None:
-                self.pos = np.array(o.position, dtype=float)
+            if o is not None and float(np.linalg.norm(obs.tool[:2] - np.array(o.position[:2]))) > self.cfg.occlusion_radius:
+                self.pos = np.array(o.position, dtype=float)  # re-aim only while the arm does not hide it
             if self.arrived(obs):
                 self.set_phase("press")
-                return self.running(self.move(obs, self._down(), "close", speed=0.4))
+                return self.running(self.move(obs, self._down(), "close", speed=0.4, fine=True))
             return self.running(self.move(obs, self._above(), "close"))
         if self.phase == "press":
             self.min_z = min(self.min_z, float(obs.tool[2]))
             if self.arrived(obs) or obs.tool[2] <= self.pos[2] + 0.004:
                 self.set_phase("dwell")
                 return self.running(self.hold(obs, "close"))
-            return self.running(self.move(obs, self._down(), "close", speed=0.4))
+            return self.running(self.move(obs, self._down(), "close", speed=0.4, fine=True))
         if self.phase == "dwell":
             self.min_z = min(self.min_z, float(obs.tool[2]))
             self.set_phase("up")
-            return self.running(self.move(obs, self._above(), "close"))
+            return self.running(self.move(obs, self._above(), "close", fine=True))
         if self.phase == "up":
             if self.arrived(obs):
                 if self.min_z > self.pos[2] + 0.01:

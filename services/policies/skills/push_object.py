@@ -4,7 +4,7 @@ The destination is ``to`` ([x, y] in the base frame, or a place class such as
 ``assembly_area``), else ``distance`` m along ``direction`` ([dx, dy]; default: from the
 tool towards the object). Phases: above (over the pre-push point) -> down (to push
 height behind the object) -> push (``push_step`` m per tick along the line) ->
-retreat (up) -> check (the object, seen again, is within ``push_tol`` of the
+retreat (up) -> look (the arm out of the camera's view) -> check (the object, seen again, is within ``push_tol`` of the
 destination, the object is perceived).
 """
 
@@ -52,9 +52,9 @@ class PushObject(Skill):
         self.u = (dest - p) / np.linalg.norm(dest - p)
         self.table_z = float(o.position[2] - o.size[2])
         self.radius = max(float(o.size[0]), float(o.size[1])) / 2
-        self.push_z = self.table_z + max(self.cfg.push_height, min(0.5 * float(o.size[2]), 0.03))
+        self.push_z = self.table_z + min(self.cfg.push_height, 0.5 * float(o.size[2]))
         self.cursor = p - self.u * (self.radius + self.cfg.push_clearance)
-        self.end = dest - self.u * (self.radius + 0.012)
+        self.end = dest - self.u * (self.radius + self.cfg.push_contact)
 
     def _pt(self, xy: np.ndarray, z: float) -> np.ndarray:
         return np.array([xy[0], xy[1], z])
@@ -67,28 +67,33 @@ class PushObject(Skill):
         if self.phase == "above":
             if self.arrived(obs):
                 self.set_phase("down")
-                return self.running(self.move(obs, self._pt(self.cursor, self.push_z), "close"))
+                return self.running(self.move(obs, self._pt(self.cursor, self.push_z), "close", fine=True))
             return self.running(self.move(obs, self._pt(self.cursor, self.push_z + self.cfg.approach_height), "close"))
         if self.phase == "down":
             if self.arrived(obs):
                 self.set_phase("push")
             else:
-                return self.running(self.move(obs, self._pt(self.cursor, self.push_z), "close"))
+                return self.running(self.move(obs, self._pt(self.cursor, self.push_z), "close", fine=True))
         if self.phase == "push":
             left = float(np.dot(self.end - self.cursor, self.u))
             if left <= 1e-3 and self.arrived(obs):
                 self.set_phase("retreat")
-                self._up = self._pt(self.cursor - self.u * 0.03, self.push_z + self.cfg.approach_height)
-                return self.running(self.move(obs, self._up, "close"))
+                self._up = self._pt(self.cursor, self.push_z + self.cfg.approach_height)  # straight up
+                return self.running(self.move(obs, self._up, "close", fine=True))
             if self.target is None or self.arrived(obs):
                 self.cursor = self.cursor + self.u * min(self.cfg.push_step, max(left, 0.0))
                 self.phase_ticks = 0
-            return self.running(self.move(obs, self._pt(self.cursor, self.push_z), "close", speed=0.4))
+            return self.running(self.move(obs, self._pt(self.cursor, self.push_z), "close", speed=0.4, fine=True))
         if self.phase == "retreat":
             if self.arrived(obs):
+                self.set_phase("look")
+            else:
+                return self.running(self.move(obs, self._up, "close", fine=True))
+        if self.phase == "look":  # the arm out of the ceiling camera's view, then look
+            if self.target is not None and self.arrived(obs):
                 self.set_phase("check")
             else:
-                return self.running(self.move(obs, self._up, "close"))
+                return self.running(self.move(obs, self.cfg.look_pose, "close"))
         if self.phase == "check":
             o = self.find(obs, self.cls, self.track_id)
             if o is None:
@@ -101,9 +106,12 @@ class PushObject(Skill):
             want = float(np.linalg.norm(self.dest - self.start_xy))
             if err <= self.cfg.push_tol:
                 return self.success(self.hold(obs), f"moved {moved * 100:.1f} cm, {err * 100:.1f} cm from destination")
-            return self.failure(self.hold(obs), f"object moved {moved * 100:.1f} cm of {want * 100:.1f} cm")
+            dp = p - self.start_xy
+            lat = float(self.u[0] * dp[1] - self.u[1] * dp[0])
+            return self.failure(self.hold(obs), f"object moved {moved * 100:.1f} cm of {want * 100:.1f} cm, "
+                                f"{lat * 100:+.1f} cm sideways")
         raise SkillError(f"unknown phase {self.phase}")
 
     def progress(self) -> float:
-        order = ["start", "above", "down", "push", "retreat", "check"]
+        order = ["start", "above", "down", "push", "retreat", "look", "check"]
         return order.index(self.phase) / len(order) if self.phase in order else 0.0

@@ -4,7 +4,8 @@ Places: ``assembly_area``, ``storage_area``, ``basket`` (flat areas or a contain
 the piece is released above their top), or ``green_brick`` (on top of the green brick,
 the one nearest the assembly area). In an area the release spot is the free point
 farthest from the pieces already there. Phases: carry -> lower -> release -> retreat.
-Params: ``place`` (class), ``held_height`` (m, default from the grasp or 0.05).
+Params: ``place`` (class), ``held_height`` (m, default from the grasp or 0.05), ``object``
+(class, optional: with an empty gripper, grasp it first, as show_object does).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from services.policies.skills.base import Skill, SkillError
+from services.policies.skills.grasp_object import GraspObject
 from services.policies.types import Observation, StepResult
 
 AREAS = ("assembly_area", "storage_area", "basket")
@@ -26,9 +28,10 @@ class PutObjectIn(Skill):
         self.place = str(self.params.get("place", self.params.get("target", "storage_area")))
         self.held_height = float(self.params.get("held_height", 0.05))
         self.spot: np.ndarray | None = None  # xy and the top z of what we put it on
+        self.sub: GraspObject | None = None
 
     def atomic(self) -> bool:
-        return self.phase == "release"
+        return self.phase == "release" or (self.sub is not None and self.sub.atomic())
 
     def choose_spot(self, obs: Observation) -> np.ndarray:
         if self.place in AREAS:
@@ -68,6 +71,25 @@ class PutObjectIn(Skill):
         return np.array([self.spot[0], self.spot[1], z])
 
     def _step(self, obs: Observation) -> StepResult:
+        if self.phase == "start" and not obs.holding and self.params.get("object"):
+            gp = {"object": self.params["object"], "timeout": self.timeout}
+            if "track_id" in self.params:
+                gp["track_id"] = self.params["track_id"]
+            self.sub = GraspObject(self.kin, self.cfg, gp)
+            self.set_phase("grasp")
+        if self.phase == "grasp":
+            assert self.sub is not None
+            res = self.sub.step(obs)
+            if res.result == "failure":
+                return self.failure(res.action, f"grasp: {res.reason}")
+            if res.result == "running":
+                return StepResult(res.action, f"grasp/{res.phase}", "running", res.reason)
+            self.held = self.sub.held
+            if "held_height" not in self.params and self.held.get("size"):
+                self.held_height = float(self.held["size"][2])
+            self.sub = None
+            self.set_phase("start")
+            return self.running(res.action, "grasped")
         if self.phase == "start":
             if not obs.holding:
                 raise SkillError("nothing in the gripper to put")
@@ -80,13 +102,13 @@ class PutObjectIn(Skill):
                 return self.failure(self.hold(obs, "open"), "dropped the piece while carrying")
             if self.arrived(obs):
                 self.set_phase("lower")
-                return self.running(self.move(obs, self.release_point(), gripper="close"))
+                return self.running(self.move(obs, self.release_point(), gripper="close", fine=True))
             return self.running(self.move(obs, self._carry, gripper="close"))
         if self.phase == "lower":
             if self.arrived(obs):
                 self.set_phase("release")
                 return self.running(self.hold(obs, gripper="open"))
-            return self.running(self.move(obs, self.release_point(), gripper="close"))
+            return self.running(self.move(obs, self.release_point(), gripper="close", fine=True))
         if self.phase == "release":
             if obs.holding and self.phase_ticks <= self.cfg.close_ticks:
                 return self.running(self.hold(obs, gripper="open"))
@@ -95,7 +117,7 @@ class PutObjectIn(Skill):
             self.set_phase("retreat")
             up = self.release_point() + np.array([0, 0, self.cfg.approach_height])
             self._up = up
-            return self.running(self.move(obs, up, gripper="open"))
+            return self.running(self.move(obs, up, gripper="open", fine=True))
         if self.phase == "retreat":
             if self.arrived(obs):
                 return self.success(self.hold(obs, "open"), f"put in {self.place}")

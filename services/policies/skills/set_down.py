@@ -27,12 +27,12 @@ class SetDown(Skill):
                 return self.success(self.hold(obs, "open"), "nothing held")
             self._down = np.array([obs.tool[0], obs.tool[1], z_table + h / 2 + 0.01])
             self.set_phase("lower")
-            return self.running(self.move(obs, self._down, "close"))
+            return self.running(self.move(obs, self._down, "close", fine=True))
         if self.phase == "lower":
             if self.arrived(obs):
                 self.set_phase("release")
                 return self.running(self.hold(obs, "open"))
-            return self.running(self.move(obs, self._down, "close"))
+            return self.running(self.move(obs, self._down, "close", fine=True))
         if self.phase == "release":
             self._up = obs.tool + np.array([0, 0, self.cfg.approach_height])
             self.set_phase("retreat")
