@@ -45,45 +45,56 @@ goals:
       - {expr: "human_present > 0.5", reason: "no human is present"}
       - expr: "collector_present > 0.5 or verifier_present < 0.5"
         reason: "the verification operator, not the collector, is the one present"
+      - {expr: "assembled_in_gripper > 0.5 and basket_present > 0.5", reason: "no assembled piece in the gripper or no basket"}
   - id: G6
     name: gripper_holding_piece_towards
-    # choice: needs a perception scalar that does not exist yet (docs/contract.md section 4):
-    # piece_shown_to_human = the head camera sees an assembled piece held up in front of it.
-    predicate: "assembled_in_gripper > 0.5 and verifier_present > 0.5 and piece_shown_to_human > 0.5"
+    # gripper_towards_human: perception's FK says the gripper is held up towards the humans
+    predicate: "assembled_in_gripper > 0.5 and verifier_present > 0.5 and gripper_towards_human > 0.5"
     target: {object: assembled_piece, human: verifier}
     contexts:
       - {expr: "human_present > 0.5", reason: "no human is present"}
       - expr: "verifier_present > 0.5 or collector_present < 0.5"
         reason: "the collection operator, not the verifier, is the one present"
+      - {expr: "assembled_in_gripper > 0.5", reason: "no assembled piece in the gripper"}
   - id: G7
     name: assembled_piece_in_storage
     predicate: "delta(pieces_in_storage) > 0.5"
     target: {object: assembled_piece, place: storage_area}
     contexts:
       - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+      # reachability (choice): the piece is stored from the gripper (put) or pushed from the table
+      - {expr: "assembled_in_gripper > 0.5 or assembled > 0.5", reason: "no assembled piece outside the storage area"}
   - id: G8
     name: piece_in_gripper
     predicate: "piece_in_gripper > 0.5"
     target: {object: brick}
     contexts:
       - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+      - {expr: "gripper_free > 0.5 and bricks_on_table > 0.5", reason: "the gripper is not free or no loose brick is on the table"}
   - id: G9
     name: piece_in_assembly_area
-    predicate: "piece_in_assembly_area > 0.5"
+    # choice: reached by each brick put there: the green one (it appears in the area), then the
+    # orange one on top of it (the pair becomes an assembled piece)
+    predicate: "delta(piece_in_assembly_area) > 0.5 or delta(assembled) > 0.5"
     target: {object: brick, place: assembly_area}
     contexts:
       - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+      - {expr: "piece_in_gripper > 0.5", reason: "no brick in the gripper"}
   - id: G10
     name: gripper_is_free
     predicate: "gripper_free > 0.5"
     contexts:
       - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+      - {expr: "holding > 0.5", reason: "the gripper holds nothing"}
   - id: G11
     name: assembled_piece_in_gripper
     predicate: "assembled_in_gripper > 0.5"
     target: {object: assembled_piece}
     contexts:
       - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+      # an assembled piece to pick up: outside the storage area, or a stored one for an operator
+      - expr: "gripper_free > 0.5 and (assembled > 0.5 or (human_present > 0.5 and pieces_in_storage > 0.5))"
+        reason: "no assembled piece to pick up"
 
 policies:  # Table 2, plus the cognitive side's exploration and utility-model following
   - {id: grasp_object, name: grasp_object, skill: grasp_object}

@@ -22,7 +22,8 @@ def test_start_task_drive_only_and_no_human_goal_available():
     g = by_id(s)
     assert not g["G5"].available and g["G5"].inhibited_reason == "no human is present"
     assert not g["G6"].available and g["G6"].inhibited_reason == "no human is present"
-    assert s.selected_goal == "G7" and s.selected_drive == "task"
+    # G7 is not reachable yet (no assembled piece): the chain's next reachable step is G8
+    assert not g["G7"].available and s.selected_goal == "G8" and s.selected_drive == "task"
     assert g["G11"].activation == pytest.approx(0.85 * 0.95)  # decay per sub-goal edge
     assert g["G10"].activation == pytest.approx(0.85 * 0.95**4)
 
@@ -42,17 +43,18 @@ def test_low_light_energy_selects_the_switch_then_asks_a_human_once_the_button_i
 def test_operators_are_told_apart_by_context():
     r = Runner(motivation())
     r.steps(2)
-    s = r.step(human_present=1.0, verifier_present=1.0).state
+    held = {"holding": 1.0, "gripper_free": 0.0, "assembled_in_gripper": 1.0}
+    s = r.step(human_present=1.0, verifier_present=1.0, **held).state
     g = by_id(s)
     assert s.selected_goal == "G6" and s.selected_drive == "human"
     assert not g["G5"].available and "verification operator" in g["G5"].inhibited_reason
-    s = r.step(verifier_present=0.0, collector_present=1.0).state
+    s = r.step(verifier_present=0.0, collector_present=1.0, basket_present=1.0, **held).state
     g = by_id(s)
     assert s.selected_goal == "G5"
     assert not g["G6"].available and "collection operator" in g["G6"].inhibited_reason
     # the thumbs-up satisfies the human drive: back to the task
-    res = r.step(thumbs_up=1.0)
-    assert res.state.selected_goal == "G7"
+    res = r.step(thumbs_up=1.0, **held)
+    assert res.state.selected_goal == "G7"  # store the piece it holds
     assert any(e.kind == "drive_reduced" and e.drive == "human" for e in res.events)
 
 
@@ -148,7 +150,8 @@ def test_coefficient_override_changes_the_order():
     r = Runner(m)
     r.steps(2)
     s = r.step(human_present=1.0, verifier_present=1.0).state
-    assert s.selected_goal == "G7"  # c_task > c_human: the operator is ignored (Fig. 9 a)
+    assert s.selected_goal == "G8"  # c_task > c_human: the operator is ignored (Fig. 9 a)
+    assert s.selected_drive == "task"
     with pytest.raises(ValueError, match="coefficients.tsk"):
         motivation(coefficients={"tsk": 1.0})
 
@@ -211,10 +214,10 @@ def test_a_predicate_that_cannot_be_evaluated_counts_as_not_reached_and_is_repor
     m = motivation()
     p = Percept(tick=0, stamp=0.0, scalars={k: v for k, v in dict(
         BASE, human_present=1.0, verifier_present=1.0, assembled_in_gripper=1.0, holding=1.0,
-        gripper_free=0.0).items() if k != "piece_shown_to_human"}, objects=[], humans=[])
+        gripper_free=0.0).items() if k != "gripper_towards_human"}, objects=[], humans=[])
     res = m.step(p)
     g = by_id(res.state)
     assert g["G6"].available and res.state.selected_goal == "G6"  # still pursued
     assert "G6" not in res.state.achieved
-    assert "unknown name 'piece_shown_to_human'" in res.state.reason
-    assert any("piece_shown_to_human" in e for e in res.errors)
+    assert "unknown name 'gripper_towards_human'" in res.state.reason
+    assert any("gripper_towards_human" in e for e in res.errors)
