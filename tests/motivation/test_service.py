@@ -28,7 +28,7 @@ def scripted_percepts(n: int = 60) -> list[Percept]:
         sc["thumbs_up"] = 1.0 if t == 24 else 0.0
         sc["bricks_on_table"] = 0.0 if 40 <= t < 50 else 4.0
         sc["pieces_in_storage"] = float(t // 12)
-        held = 18 <= t < 22 or 30 <= t < 33  # an assembled piece in the gripper
+        held = 18 <= t < 22 or 52 <= t < 56  # an assembled piece in the gripper
         sc["holding"] = sc["assembled_in_gripper"] = 1.0 if held else 0.0
         sc["gripper_free"] = 0.0 if held else 1.0
         sc["focus_distance"] = 0.3 + 0.2 * ((t * 7) % 5) / 5
