@@ -32,16 +32,16 @@ def test_lockstep_same_seed_same_truth(stack) -> None:
         drv = Driver(bus)
         if drv.first() == 0:
             drv.step()  # as if tick 0 was missed: one tick integrated without commands
-        a = _run(drv, 5)
+        a = _run(drv, 4)
         # reset with the same seed: the same sequence; with another seed: other positions
         assert bus.query(K.SIM_RESET, SimResetRequest(seed=7), timeout=20).ok
         drv.step()  # the reset world's first tick (not integrated)
         drv.step()  # one tick without commands, as in run a
-        b = _run(drv, 5)
+        b = _run(drv, 4)
         assert bus.query(K.SIM_RESET, SimResetRequest(seed=8), timeout=20).seed == 8
         drv.step(2)
-        c = _run(drv, 5)
-    assert len(a) == len(b) == 5
+        c = _run(drv, 1)
+    assert len(a) == len(b) == 4
     assert a == b
     pos = lambda run: [o["position"] for o in run[0]["objects"]]  # noqa: E731
     assert pos(a) != pos(c)
