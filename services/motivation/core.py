@@ -3,7 +3,8 @@
 Order of a step (tick k):
 
 1. env = percept scalars + internal scalars (novelty, novelty_best, prediction_error,
-   focus_class, focus_moved, objects_moved, tick); ``prev`` is the env of step k-1.
+   focus_class, focus_moved, objects_moved, moved_class, moved_gripper_distance, tick);
+   ``prev`` is the env of step k-1.
 2. every drive is evaluated and weighted (drives.py).
 3. activation is propagated down the graph, contexts and predicates are evaluated, the most
    activated available goal is selected (graph.py).
@@ -94,8 +95,9 @@ class Motivation:
         """Forget the step state (a new run or a replay), keep the graph."""
         self.drives = DriveSet(self.spec)
         self.novelty = Novelty(self.cfg.novelty, self.cfg.seed)
-        self.motion = ObjectMotion()
+        self.motion = ObjectMotion(self.cfg.effectance.side)
         self.prev_env: dict[str, Any] | None = None
+        self.prev2_env: dict[str, Any] | None = None
         self.prev_achieved: dict[str, bool] = {}
         self.graph.forget_steps()
         self.last_tick: int | None = None
@@ -206,10 +208,14 @@ class Motivation:
                                 drive=self.cfg.effectance.drive,
                                 detail={"predicate": g.predicate, "error": round(err, 6)})
             )
-        vg = self.effectance.detect(
-            tick, env, prev, err,
-            lambda gid: gid in view.index and bool(view.achieved[view.index[gid]]),
-        )
+        # the world model's error for the transition into tick k arrives after percept k
+        # (the executive computes it from that percept): an effect is looked for one step
+        # late, at the previous percept, with the error reported for exactly that tick
+        vg = None
+        if prev is not None and self.last_tick is not None:
+            e_prev = self.effectance.error_of(self.last_tick)
+            if e_prev is not None:
+                vg = self.effectance.detect(self.last_tick, prev, self.prev2_env, e_prev)
         if vg is not None and self.cfg.effectance.drive in self.spec.drives:
             edge = Edge(src=self.cfg.effectance.drive, dst=vg.id, src_kind="drive",
                         origin="learned", evidence=1)
@@ -237,6 +243,7 @@ class Motivation:
             )
         # the state of this step
         state = self._state(tick, values, view, sel, errors + graph_errors)
+        self.prev2_env = prev
         self.prev_env = env
         self.last_tick = tick
         self.selected_before = sel.goal

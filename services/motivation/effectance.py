@@ -7,14 +7,17 @@ manages virtual goals (sections 3.2 and 4.2):
 * prediction error: the executive publishes ``WorldModelError`` on ``policies/world_model``.
   For percept tick k the error used is the newest one with tick <= k that is at most
   ``stale_ticks`` old (0 otherwise), so a replay of the same messages gives the same values.
-* effect: an unpredicted change, i.e. ``prediction_error > effect_error`` while one of the
-  designer's ``effects`` detectors holds (e.g. the focus object moved while the gripper
-  touched it, or the holding sensor turned on).
+* effect: an unpredicted change, i.e. an error above ``effect_error`` reported for tick k
+  while one of the designer's ``effects`` detectors holds at percept k (e.g. an object moved
+  while the gripper was near it, or the holding sensor turned on). The error of tick k is
+  computed by the executive from percept k, so it arrives after it: effects are looked for
+  one step late, at percept k while processing k+1 (deterministic in lockstep and replay).
 * virtual goal: created at that point, with a predicate that describes the region of percept
   space where the effect happened (the detector's ``region`` templates filled with the
-  current values, e.g. ``focus_class == 'orange_brick' and focus_distance < 0.05 and
-  gripper_speed > 0.01``), origin ``virtual``, linked effectance -> goal. Its activation is
-  the effectance drive's weighted value (high while the effect is unpredicted).
+  values of that percept, e.g. ``(moved_class == 'orange_brick') and (objects_moved >
+  0.02)``), origin ``virtual``, linked effectance -> goal. Its activation is the effectance
+  drive's weighted value (high while the effect is unpredicted). No new goal is made where
+  an active virtual goal's predicate already holds.
 * retirement: once it is reached consistently (``retire_reaches`` rising edges of its
   predicate within the last ``retire_window`` steps) while the prediction error is low (the
   mean error at its last ``retire_reaches`` reaches below ``retire_error``), it is retired
@@ -50,14 +53,13 @@ def _default_effects() -> list[EffectSpec]:
     return [
         EffectSpec(
             name="push",
-            # the object in focus moved more than 1 cm while the gripper was on it
-            when="focus_moved > 0.01 and focus_distance < 0.05",
-            region=[
-                "focus_class == '{focus_class}'",
-                "focus_distance < 0.05",
-                "gripper_speed > 0.01",
-            ],
-            target={"object": "{focus_class}", "effect": "push"},
+            # an object moved more than 2 cm while the gripper was near it (within 15 cm at
+            # the percept before: at 1 percept/s the moment of contact itself is rarely seen)
+            when="objects_moved > 0.02 and moved_gripper_distance < 0.15",
+            # the point to reach again: this kind of object moving (Fig. 7-left is the utility
+            # model the executive learns for it over distance and gripper speed)
+            region=["moved_class == '{moved_class}'", "objects_moved > 0.02"],
+            target={"object": "{moved_class}", "effect": "push"},
         ),
         EffectSpec(
             name="grasp",
@@ -79,6 +81,7 @@ class EffectanceConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True)
     retire_reaches: int = 5  # reaches within the window that count as 'consistently'
     max_active: int = 8  # at most this many unretired virtual goals
     id_prefix: str = "V"  # virtual goal ids: V1, V2, ...
+    side: str = "right"  # the primary gripper (distances of PerceivedObject.distance)
 
 
 @dataclass
@@ -128,6 +131,14 @@ class Effectance:
             return 0.0
         return best[1]
 
+    def error_of(self, tick: int) -> float | None:
+        """The prediction error reported for exactly ``tick`` (None if none arrived)."""
+        with self._lock:
+            for t, e in reversed(self._errors):
+                if t == tick:
+                    return e
+        return None
+
     # --- virtual goals -------------------------------------------------------------------
     def adopt(self, goals: Iterable[Goal]) -> None:
         """Take over the virtual goals already in LTM (after a restart)."""
@@ -145,9 +156,10 @@ class Effectance:
         env: Mapping[str, Any],
         prev: Mapping[str, Any] | None,
         error: float,
-        achieved: Callable[[str], bool],
+        achieved: Callable[[str], bool] | None = None,
     ) -> Goal | None:
-        """A new virtual goal if an unpredicted effect happened here and no goal covers it."""
+        """A new virtual goal if an unpredicted effect happened at ``tick`` (``env``) and no
+        active virtual goal covers that point (its predicate holds there)."""
         if error <= self.cfg.effect_error or len(self.active) >= self.cfg.max_active:
             return None
         for spec, when in self.effects:
@@ -157,6 +169,12 @@ class Effectance:
             except ExprError:
                 continue
             # an unretired virtual goal already describes this point: nothing new
+            if achieved is None:
+                def achieved(gid: str) -> bool:
+                    try:
+                        return compile_expr(self.active[gid].goal.predicate).truth(env, prev)
+                    except ExprError:
+                        return False
             if any(achieved(gid) for gid in self.active):
                 return None
             try:
@@ -210,22 +228,50 @@ class Effectance:
 
 
 class ObjectMotion:
-    """focus_class, focus_moved and objects_moved from successive percepts (by track id)."""
+    """Internal scalars of object motion between successive percepts.
 
-    def __init__(self) -> None:
-        self._pos: dict[int, list[float]] = {}
+    An object is matched to the previous percept by track id, else (the tracker may give an
+    object that jumped a new id) to the nearest previous object of the same class.
+    focus_class, focus_moved (m), objects_moved (m, the largest move), moved_class (its
+    class) and moved_gripper_distance (m, from the gripper to that object before it moved).
+    """
+
+    def __init__(self, side: str = "right") -> None:
+        self.side = side
+        self._prev: list[PerceivedObject] = []
+
+    def _match(self, o: PerceivedObject) -> PerceivedObject | None:
+        same = [q for q in self._prev if q.track_id == o.track_id and len(q.position) == len(o.position)]
+        if same:
+            return same[0]
+        cands = [q for q in self._prev if q.cls == o.cls and len(q.position) == len(o.position)]
+        if not cands:
+            return None
+        return min(cands, key=lambda q: (math.dist(q.position, o.position), q.track_id))
 
     def step(self, p: Percept) -> dict[str, Any]:
-        objs: dict[int, PerceivedObject] = {o.track_id: o for o in p.objects}
-        moved: dict[int, float] = {}
-        for tid, o in objs.items():
-            old = self._pos.get(tid)
-            if old is not None and len(old) == len(o.position):
-                moved[tid] = math.dist(old, o.position)
-        self._pos = {tid: list(o.position) for tid, o in objs.items()}
-        focus = objs.get(p.focus)
-        return {
+        moved: dict[int, tuple[float, PerceivedObject]] = {}
+        for o in p.objects:
+            q = self._match(o)
+            if q is not None:
+                moved[o.track_id] = (math.dist(q.position, o.position), q)
+        self._prev = list(p.objects)
+        focus = next((o for o in p.objects if o.track_id == p.focus), None)
+        big = max(
+            ((d, tid, q) for tid, (d, q) in moved.items()), key=lambda x: (x[0], -x[1]),
+            default=None,
+        )
+        out: dict[str, Any] = {
             "focus_class": focus.cls if focus is not None else "",
-            "focus_moved": moved.get(p.focus, 0.0),
-            "objects_moved": max(moved.values(), default=0.0),
+            "focus_moved": moved[p.focus][0] if p.focus in moved else 0.0,
+            "objects_moved": 0.0,
+            "moved_class": "",
+            "moved_gripper_distance": 1e3,
         }
+        if big is not None and big[0] > 0.0:
+            d, tid, q = big
+            obj = next(o for o in p.objects if o.track_id == tid)
+            out["objects_moved"] = d
+            out["moved_class"] = obj.cls
+            out["moved_gripper_distance"] = float(q.distance.get(self.side, 1e3))
+        return out

@@ -40,7 +40,9 @@ INTERNAL_SCALARS = {
     "prediction_error": "the world model's latest prediction error e >= 0 (0 if none recent)",
     "focus_class": "class of the object in focus ('' if none) - a string",
     "focus_moved": "m the focus object moved since the previous percept (0 if new or none)",
-    "objects_moved": "m, the largest move of any tracked object since the previous percept",
+    "objects_moved": "m, the largest move of any object since the previous percept",
+    "moved_class": "class of the object that moved most ('' if none) - a string",
+    "moved_gripper_distance": "m, gripper to that object at the previous percept (1000 if none)",
     "tick": "the percept's tick",
 }
 

@@ -165,36 +165,49 @@ def _obj_percept(tick, x, speed, dist, err_scalars=None):
     return Percept(tick=tick, stamp=float(tick), scalars=sc, objects=[obj], humans=[], focus=7)
 
 
+def wm(tick, error):
+    return WorldModelError(tick=tick, model_id="wm", error=error, variables=[], predicted=[],
+                           actual=[])
+
+
 def test_virtual_goal_created_on_an_unpredicted_push_and_retired_once_mastered():
     m = motivation(effectance={"retire_reaches": 3, "retire_window": 30})
-    m.step(_obj_percept(0, 0.50, 0.0, 0.3))
-    m.effectance.on_error(WorldModelError(tick=1, model_id="wm", error=0.9, variables=[],
-                                          predicted=[], actual=[]))
-    res = m.step(_obj_percept(1, 0.55, 0.05, 0.01))  # the brick moved under the gripper
+    m.step(_obj_percept(0, 0.50, 0.05, 0.02))  # the gripper at the brick
+    m.step(_obj_percept(1, 0.55, 0.0, 0.3))  # the brick has moved 5 cm
+    m.effectance.on_error(wm(1, 0.9))  # the executive's world model did not predict it
+    res = m.step(_obj_percept(2, 0.55, 0.0, 0.3))  # (the error of tick 1 arrives after it)
     created = [e for e in res.events if e.kind == "virtual_goal_created"]
     assert len(created) == 1
     vid = created[0].goal_id
     vg = m.graph.goals[vid].goal
-    assert vg.origin == "virtual"
-    assert "focus_class == 'orange_brick'" in vg.predicate and "focus_distance < 0.05" in vg.predicate
+    assert vg.origin == "virtual" and vg.created_tick == 1
+    assert vg.predicate == "(moved_class == 'orange_brick') and (objects_moved > 0.02)"
+    assert vg.target == {"object": "orange_brick", "effect": "push"}
     assert ("effectance", vid) in m.graph.edges
+    assert any(getattr(op, "goal", None) == vg for op in res.writes)
     # while the effect is unpredicted, the virtual goal leads (effectance 1.0 > task 0.85)
-    s = m.step(_obj_percept(2, 0.55, 0.0, 0.3)).state
+    s = m.step(_obj_percept(3, 0.55, 0.05, 0.02)).state  # back at the brick
     assert s.selected_goal == vid and s.selected_drive == "effectance"
+    # the same effect again, still unpredicted: the virtual goal covers it, no second one
+    m.effectance.on_error(wm(3, 0.9))
+    res = m.step(_obj_percept(4, 0.60, 0.0, 0.3))
+    m.effectance.on_error(wm(4, 0.9))
+    res = m.step(_obj_percept(5, 0.60, 0.0, 0.3))
+    assert not [e for e in res.events if e.kind == "virtual_goal_created"]
     # the robot learns to push it: reached 3 times with a low prediction error -> retired
-    tick = 3
+    tick, x = 6, 0.60
     retired = []
-    for _ in range(3):
-        m.effectance.on_error(WorldModelError(tick=tick, model_id="wm", error=0.02, variables=[],
-                                              predicted=[], actual=[]))
-        res = m.step(_obj_percept(tick, 0.55, 0.05, 0.01))
+    for _ in range(4):
+        m.effectance.on_error(wm(tick - 1, 0.02))
+        x += 0.05
+        res = m.step(_obj_percept(tick, x, 0.0, 0.3))  # moved: reached
         retired += [e for e in res.events if e.kind == "virtual_goal_retired"]
-        tick += 1
-        m.step(_obj_percept(tick, 0.55, 0.0, 0.3))
-        tick += 1
+        m.effectance.on_error(wm(tick, 0.02))
+        m.step(_obj_percept(tick + 1, x, 0.0, 0.3))
+        tick += 2
     assert [e.goal_id for e in retired] == [vid]
     assert m.graph.goals[vid].goal.retired
-    s = m.step(_obj_percept(tick, 0.55, 0.0, 0.3)).state
+    s = m.step(_obj_percept(tick, x, 0.0, 0.3)).state
     assert vid not in by_id(s)
 
 
