@@ -281,7 +281,7 @@ class Motivation:
             for v in values
         ]
         k = self.cfg.max_reported_goals
-        order = self.graph.ranking(view.act)
+        order = view.ranking()
         picked = order[:k].tolist() if k > 0 else order.tolist()
         if sel.goal and k > 0:
             si = view.index[sel.goal]

@@ -21,7 +21,9 @@ goal always outranks its own sub-goals, so:
 With the Fig. 8 chain task -> G7 -> G11 -> G9 -> G8 -> G10 this picks the step nearest the
 top goal that can be done now: G7 while an assembled piece is in the gripper, otherwise G11,
 G9, G8 (grasp a brick) or G10 (free the gripper), whichever is the first available going
-down. Ties are broken by the goal id (string order), so the result is deterministic.
+down. Ties go to virtual, then discovered, then innate goals (a goal the robot found is more
+specific than the designer's generic one: a virtual goal beats G2 for effectance), then to
+the smaller goal id (string order), so the result is deterministic.
 Retired goals and learned edges with ``evidence < min_evidence`` take no part.
 
 Context conditions, predicates and the dependency cache: each is a motive.expr expression,
@@ -102,6 +104,7 @@ class StepView:
         self.achieved = graph._achieved.copy()
         self.ok = graph._ok.copy()
         self._graph = graph
+        self._origin_rank = graph._origin_rank
         self._values = graph.table.values.copy()
         self._errors = dict(graph.table.errors)
         self.known_prev = graph._known_prev
@@ -124,6 +127,10 @@ class StepView:
             drive=self.drive_names[d] if d >= 0 else "", achieved=bool(self.achieved[i]),
             context_ok=bool(self.ok[i]), reason=reason,
         )
+
+    def ranking(self) -> np.ndarray:
+        """Goal indices of this step by activation (see DriveGoalGraph.ranking)."""
+        return np.lexsort((np.arange(len(self.act)), self._origin_rank, -self.act))
 
     def statuses(self) -> list[GoalStatus]:
         return [self.status(i) for i in range(len(self.ids))]
@@ -507,6 +514,9 @@ class DriveGoalGraph:
         self.table.finish()
         self._owner = np.array(owner, dtype=np.int64)
         self._pred_idx = np.array(self.pred_i, dtype=np.int64)
+        rank = {"virtual": 0, "discovered": 1}
+        self._origin_rank = np.array([rank.get(self.goals[g].goal.origin, 2) for g in ids],
+                                     dtype=np.int64)
         ctx_idx = [ci for row in self.ctx_i for ci, _ in row]
         self._ctx_idx = np.array(ctx_idx, dtype=np.int64)
         self._ctx_owner = self._owner[self._ctx_idx] if ctx_idx else np.zeros(0, dtype=np.int64)
@@ -599,13 +609,14 @@ class DriveGoalGraph:
         return view, sel
 
     def ranking(self, act: np.ndarray) -> np.ndarray:
-        """Goal indices by activation (descending), ties by id (ids are sorted)."""
-        return np.lexsort((np.arange(len(act)), -act))
+        """Goal indices by activation (descending); ties: virtual, then discovered, then
+        innate goals (learned goals are the more specific ones), then by id."""
+        return np.lexsort((np.arange(len(act)), self._origin_rank, -act))
 
     def select(self, view: StepView, weighted: Mapping[str, float]) -> Selection:
         act = view.act
         live = act > self.min_activation
-        order = self.ranking(act)
+        order = view.ranking()
         order = order[live[order]]
         avail = view.available[order]
         first = int(np.argmax(avail)) if avail.any() else len(order)

@@ -165,3 +165,17 @@ def test_drive_goals_and_links():
               [dedge("d", "A"), gedge("A", "B"), gedge("B", "C"), dedge("e", "D")])
     assert g.drive_goals("d") == {"A", "B", "C"}
     assert g.linked("C", "A") and g.linked("A", "C") and not g.linked("A", "D")
+
+
+def test_ties_prefer_learned_goals_over_innate_ones():
+    g = DriveGoalGraph(["eff"], decay=0.9)
+    g.add_goal(goal("G2"))
+    g.add_goal(Goal(id="V1", name="v", predicate="false", origin="virtual"))
+    g.add_goal(Goal(id="L1", name="l", predicate="false", origin="discovered"))
+    for x in ("G2", "V1", "L1"):
+        g.add_edge(dedge("eff", x))
+    _, sel = acts(g, {"eff": 0.5})
+    assert sel.goal == "V1"
+    g.add_goal(Goal(id="V1", name="v", predicate="false", origin="virtual", retired=True))
+    _, sel = acts(g, {"eff": 0.5})
+    assert sel.goal == "L1"
