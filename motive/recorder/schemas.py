@@ -71,9 +71,29 @@ RAW_IMAGE_SCHEMA: dict[str, Any] = {
 }
 
 
+def json_schema(schema_type: type[Message]) -> dict[str, Any]:
+    """The JSON Schema of a motive message type with the object itself at the top level.
+
+    msgspec puts every struct under ``$defs`` and a ``$ref`` at the top; viewers read the top
+    level more readily, so the message's own definition is lifted there (nested structs stay
+    in ``$defs``, where their ``#/$defs/...`` references still point).
+    """
+    doc = msgspec.json.schema(schema_type)
+    defs = dict(doc.get("$defs", {}))
+    ref = doc.get("$ref", "")
+    name = ref.rsplit("/", 1)[-1] if ref.startswith("#/$defs/") else ""
+    if not name or name not in defs:
+        return doc
+    top = dict(defs[name])
+    top["title"] = schema_type.SCHEMA
+    if any(k != name for k in defs):
+        top["$defs"] = defs  # keep every def: a nested struct may refer back to this one
+    return top
+
+
 def json_schema_bytes(schema_type: type[Message]) -> bytes:
     """The JSON Schema of a motive message type, as MCAP schema data."""
-    return json.dumps(msgspec.json.schema(schema_type), sort_keys=True).encode()
+    return json.dumps(json_schema(schema_type), sort_keys=True).encode()
 
 
 def json_bytes(schema: dict[str, Any]) -> bytes:
