@@ -15,7 +15,9 @@ drives:
     kind: cognitive
     need: temporarily-interesting states
     # Fig. 6-left: ~0 when the world model predicts the effect, rising with the error e
-    input: prediction_error
+    # e: the latest prediction error, or the error related to a virtual goal not mastered yet
+    # (services/motivation/effectance.py), so the drive stays up until the goal is learned
+    input: "max(prediction_error, virtual_error)"
     function: {type: logistic, k: 12.0, x0: 0.3}
     coefficient: 1.0
     regulation: {type: heterostatic, floor: 0.01, reduced_delta: 0.4}

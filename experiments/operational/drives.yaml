@@ -114,7 +114,9 @@ drives:
     # Fig. 6-left: rises with the world model's prediction error e, ~0 when the effect is
     # predicted. A logistic centred at e = 0.3 (the effect threshold of effectance.py and of
     # goal G2): 0.03 at e = 0, 0.5 at 0.3, 0.97 at 0.6.
-    input: prediction_error
+    # e: the latest prediction error, or the error related to a virtual goal not mastered yet
+    # (services/motivation/effectance.py), so the drive stays up until the goal is learned
+    input: "max(prediction_error, virtual_error)"
     function: {type: logistic, k: 12.0, x0: 0.3}
     coefficient: 1.0
     regulation:

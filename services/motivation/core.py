@@ -145,6 +145,7 @@ class Motivation:
         env.update(self.motion.step(p))
         env["tick"] = float(p.tick)
         env["prediction_error"] = self.effectance.error_at(p.tick)
+        env["virtual_error"] = self.effectance.virtual_error()
         try:
             env["novelty"], env["novelty_best"] = self.novelty.step(env)
         except NoveltyError as exc:

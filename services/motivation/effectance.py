@@ -18,6 +18,10 @@ manages virtual goals (sections 3.2 and 4.2):
   0.02)``), origin ``virtual``, linked effectance -> goal. Its activation is the effectance
   drive's weighted value (high while the effect is unpredicted). No new goal is made where
   an active virtual goal's predicate already holds.
+* interest: the world-model error related to the goal: the error that created it, then
+  moved towards the error seen each time the goal is reached, fading slowly with time. The
+  largest interest is the internal scalar ``virtual_error``; the effectance drive reads
+  ``max(prediction_error, virtual_error)``, so it stays active until the goal is mastered.
 * retirement: once it is reached consistently (``retire_reaches`` rising edges of its
   predicate within the last ``retire_window`` steps) while the prediction error is low (the
   mean error at its last ``retire_reaches`` reaches below ``retire_error``), it is retired
@@ -82,11 +86,17 @@ class EffectanceConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True)
     max_active: int = 8  # at most this many unretired virtual goals
     id_prefix: str = "V"  # virtual goal ids: V1, V2, ...
     side: str = "right"  # the primary gripper (distances of PerceivedObject.distance)
+    # interest of a virtual goal: starts at the error that created it, moves towards the
+    # error seen at each reach by this fraction, and halves every `interest_half_life` steps
+    # (a temporarily-interesting point is a goal "for a limited period", 3.2)
+    interest_rate: float = 0.3
+    interest_half_life: float = 150.0
 
 
 @dataclass
 class VirtualGoalState:
     goal: Goal
+    interest: float = 0.0  # the world-model error related to this goal (see the config)
     reaches: deque[int] = field(default_factory=deque)  # ticks of the last reaches
     errors: deque[float] = field(default_factory=deque)  # error at each of those reaches
 
@@ -139,6 +149,11 @@ class Effectance:
                     return e
         return None
 
+    def virtual_error(self) -> float:
+        """The largest interest of the unretired virtual goals (0 if none): while a virtual
+        goal is not mastered the effectance drive stays active (section 4.2)."""
+        return max((st.interest for st in self.active.values()), default=0.0)
+
     # --- virtual goals -------------------------------------------------------------------
     def adopt(self, goals: Iterable[Goal]) -> None:
         """Take over the virtual goals already in LTM (after a restart)."""
@@ -148,7 +163,8 @@ class Effectance:
             if g.id.startswith(self.cfg.id_prefix) and g.id[len(self.cfg.id_prefix) :].isdigit():
                 self.next_id = max(self.next_id, int(g.id[len(self.cfg.id_prefix) :]) + 1)
             if not g.retired:
-                self.active.setdefault(g.id, VirtualGoalState(g))
+                # after a restart the goal is still unmastered: as interesting as when made
+                self.active.setdefault(g.id, VirtualGoalState(g, interest=self.cfg.effect_error * 2))
 
     def detect(
         self,
@@ -200,7 +216,7 @@ class Effectance:
                 created_tick=tick,
                 doc=f"unpredicted {spec.name} effect at tick {tick} (prediction error {error:.3g})",
             )
-            self.active[gid] = VirtualGoalState(goal)
+            self.active[gid] = VirtualGoalState(goal, interest=error)
             return goal
         return None
 
@@ -208,10 +224,13 @@ class Effectance:
         """Count reaches; return the virtual goals to retire now."""
         out: list[Goal] = []
         w = self.cfg.retire_window
+        fade = 0.5 ** (1.0 / self.cfg.interest_half_life) if self.cfg.interest_half_life > 0 else 1.0
         for gid, st in list(self.active.items()):
+            st.interest *= fade
             if gid in reached:
                 st.reaches.append(tick)
                 st.errors.append(error)
+                st.interest += self.cfg.interest_rate * (error - st.interest)
             while st.reaches and st.reaches[0] <= tick - w:
                 st.reaches.popleft()
                 st.errors.popleft()

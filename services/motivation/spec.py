@@ -38,6 +38,7 @@ INTERNAL_SCALARS = {
     "novelty": "Nov of the current state against the trajectory buffer, [0, 1]",
     "novelty_best": "max Nov over the N random candidates of this step, [0, 1]",
     "prediction_error": "the world model's latest prediction error e >= 0 (0 if none recent)",
+    "virtual_error": "the largest interest (related error) of the unretired virtual goals",
     "focus_class": "class of the object in focus ('' if none) - a string",
     "focus_moved": "m the focus object moved since the previous percept (0 if new or none)",
     "objects_moved": "m, the largest move of any object since the previous percept",

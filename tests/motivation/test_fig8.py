@@ -209,6 +209,22 @@ def test_virtual_goal_created_on_an_unpredicted_push_and_retired_once_mastered()
     assert m.graph.goals[vid].goal.retired
     s = m.step(_obj_percept(tick, x, 0.0, 0.3)).state
     assert vid not in by_id(s)
+    eff = next(d for d in s.drives if d.name == "effectance")
+    assert eff.raw < 0.1  # mastered: the effectance drive is back near its floor
+
+
+def test_an_unmastered_virtual_goal_keeps_the_effectance_drive_up():
+    m = motivation()
+    m.step(_obj_percept(0, 0.50, 0.05, 0.02))
+    m.step(_obj_percept(1, 0.55, 0.0, 0.3))
+    m.effectance.on_error(wm(1, 0.9))
+    m.step(_obj_percept(2, 0.55, 0.0, 0.3))
+    assert m.effectance.active
+    # no surprise any more (no world-model errors at all), but the goal was never reached
+    for t in range(3, 23):
+        s = m.step(_obj_percept(t, 0.55, 0.0, 0.3)).state
+    eff = next(d for d in s.drives if d.name == "effectance")
+    assert eff.raw > 0.9 and s.selected_drive == "effectance"
 
 
 def test_a_tick_going_back_resets_the_step_state_and_replays_identically():
