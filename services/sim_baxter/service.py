@@ -9,6 +9,7 @@ same loop is paced by the wall clock and acknowledgements are ignored.
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 
@@ -194,4 +195,8 @@ class SimService(Service[SimConfig]):
         return set()
 
     def close(self) -> None:
+        prefix = self.bus.keys.prefix + "/"
+        counts = {k.removeprefix(prefix): c.published for k, c in sorted(self.bus.counters.items()) if c.published}
+        self.log.info("published: %s", json.dumps(counts))
+        self.log.info("commands rejected: %d", self.rejected)
         self.sim.close()

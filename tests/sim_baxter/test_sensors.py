@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from collections import Counter, defaultdict
 
@@ -53,7 +54,8 @@ def test_lockstep_rates_per_tick_and_schemas(stack) -> None:
             if kd.qos is QoS.RELIABLE:
                 assert got == [want] * len(got), f"{key}: samples per tick {got}, want {want}"
             else:  # best effort: the contract lets a loaded link drop an old sample, never add one
-                assert max(got) == want and sum(got) >= 0.7 * want * len(got), f"{key}: per tick {got}, want {want}"
+                # (exact publication counts are checked from the sim's own counters below)
+                assert max(got) <= want and sum(got) >= 0.5 * want * len(got), f"{key}: per tick {got}, want {want}"
         js = decode(raw[bus.key(K.JOINTS)][-1], K.JOINTS.schema)
         movable = {f"{s}_{j}" for s in ("right", "left") for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2")}
         assert movable | {"head_pan"} <= set(js.names)
@@ -71,7 +73,18 @@ def test_lockstep_rates_per_tick_and_schemas(stack) -> None:
         assert info.has_depth and info.fx > 0 and abs(info.cx - 159.5) < 1e-6
         head = decode(raw[bus.key(K.CAMERA_IMAGE, camera="head")][-1], K.CAMERA_IMAGE.schema)
         assert head.depth_encoding == "" and len(head.data) == 320 * 240 * 3
+        last = drv.tick
     assert stack.stop("sim_baxter") == 0
+    # what the sim published (received counts above may miss best-effort samples): tick 0
+    # once, `last` integrated ticks, each republished stalled tick once more
+    line = next(ln for ln in stack.procs["sim_baxter"].log().splitlines() if "published: {" in ln)
+    published = json.loads(line.split("published: ", 1)[1])
+    again = published["clock"] - (last + 1)
+    assert again >= 0, published
+    for kd, params in SENSORS:
+        rel = kd.relative(**params)
+        per_tick = int(kd.rate_hz)
+        assert published[rel] == per_tick * last + 1 + again, (rel, published, last)
 
 
 def test_realtime_rates(stack) -> None:
