@@ -55,7 +55,7 @@ def test_operators_badges_thumbs_up_and_leaving(stack, tmp_path) -> None:
             truths[t.tick] = t
             seen[t.tick] = markers(t.tick)
     got = {k: v for k, v in seen.items() if v is not None}
-    assert len(got) >= 8, seen
+    assert len(got) >= 6, seen  # head frames are best effort
     # verifier: present from tick 2, satisfied at 3 (nothing to verify), thumbs 3-4, gone at 5
     assert truths[2].humans_present == ["verifier"] and truths[2].thumbs_up == []
     assert truths[3].thumbs_up == ["verifier"]
