@@ -90,6 +90,8 @@ class EffectanceConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True)
     # error seen at each reach by this fraction, and halves every `interest_half_life` steps
     # (a temporarily-interesting point is a goal "for a limited period", 3.2)
     interest_rate: float = 0.3
+    # a retired goal's point does not become a virtual goal again for this many steps
+    recreate_after: int = 100
     interest_half_life: float = 150.0
 
 
@@ -120,6 +122,7 @@ class Effectance:
                 if not part.strip():
                     raise ValueError(f"effect {e.name}: empty region part")
         self.active: dict[str, VirtualGoalState] = {}
+        self.retired_at: dict[str, int] = {}  # predicate -> tick it was retired
         self.next_id = 1
 
     # --- prediction error ----------------------------------------------------------------
@@ -200,6 +203,9 @@ class Effectance:
             except (KeyError, ValueError, IndexError):
                 continue
             predicate = " and ".join(f"({p})" for p in parts)
+            t_ret = self.retired_at.get(predicate)
+            if t_ret is not None and tick - t_ret < self.cfg.recreate_after:
+                continue  # mastered a moment ago: not interesting again yet
             try:
                 if not compile_expr(predicate).truth(env, prev):
                     continue  # the region must contain the point where the effect happened
@@ -239,6 +245,7 @@ class Effectance:
                 recent = list(st.errors)[-n:]
                 if sum(recent) / n < self.cfg.retire_error:
                     out.append(msgspec.structs.replace(st.goal, retired=True))
+                    self.retired_at[st.goal.predicate] = tick
                     del self.active[gid]
         return out
 

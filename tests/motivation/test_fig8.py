@@ -250,3 +250,17 @@ def test_a_predicate_that_cannot_be_evaluated_counts_as_not_reached_and_is_repor
     assert "G6" not in res.state.achieved
     assert "unknown name 'gripper_towards_human'" in res.state.reason
     assert any("gripper_towards_human" in e for e in res.errors)
+
+
+def test_a_retired_point_is_not_made_a_virtual_goal_again_at_once():
+    from services.motivation.effectance import Effectance, EffectanceConfig
+
+    eff = Effectance(EffectanceConfig(retire_reaches=1, recreate_after=10))
+    env = {"objects_moved": 0.05, "moved_gripper_distance": 0.02, "moved_class": "box",
+           "focus_class": "box", "holding": 0.0}
+    g = eff.detect(1, env, None, 0.9)
+    assert g is not None
+    assert [r.id for r in eff.update(2, {g.id}, 0.01)] == [g.id]
+    assert eff.detect(5, env, None, 0.9) is None
+    again = eff.detect(12, env, None, 0.9)
+    assert again is not None and again.id != g.id
