@@ -213,11 +213,13 @@ class Motivation:
         # (the executive computes it from that percept): an effect is looked for one step
         # late, at the previous percept, with the error reported for exactly that tick
         vg = None
-        if prev is not None and self.last_tick is not None:
+        e_prev = None
+        if (prev is not None and self.last_tick is not None
+                and self.cfg.effectance.drive in self.spec.drives):
             e_prev = self.effectance.error_of(self.last_tick)
             if e_prev is not None:
                 vg = self.effectance.detect(self.last_tick, prev, self.prev2_env, e_prev)
-        if vg is not None and self.cfg.effectance.drive in self.spec.drives:
+        if vg is not None and e_prev is not None:
             edge = Edge(src=self.cfg.effectance.drive, dst=vg.id, src_kind="drive",
                         origin="learned", evidence=1)
             if self._add_goal(vg) and self._add_edge(edge):
@@ -225,7 +227,8 @@ class Motivation:
                 events.append(
                     MotivationEvent(tick=tick, kind="virtual_goal_created", goal_id=vg.id,
                                     drive=edge.src,
-                                    detail={"predicate": vg.predicate, "error": round(err, 6)})
+                                    detail={"predicate": vg.predicate, "error": round(e_prev, 6),
+                                            "at_tick": float(vg.created_tick)})
                 )
         # 6. learning
         for item in self.learner.step(
