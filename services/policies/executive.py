@@ -12,10 +12,21 @@ Policy choice for the selected goal (``MotivationState.selected_goal``):
 6. else exploration for novelty (the goals of the novelty drive end here too).
 
 Objects and places of a policy: ``Policy.params`` overlaid with the goal's ``target``
-hints (``object``, ``place``, ``to``, ...). A hint ``<key>_when_<scalar>`` replaces
+hints (``object``, ``place``, ``to``, ``human``). A hint ``<key>_when_<scalar>`` replaces
 ``<key>`` while that percept scalar is > 0.5 (for example ``object: green_brick,
 object_when_piece_in_assembly_area: orange_brick``). Values may be ``a|b`` lists: the
-first class perceived now is used.
+first class perceived now is used. Then these binding rules (``Executive._bind``):
+
+- ``object: brick``: the orange brick if a green brick lies in the assembly area
+  (``piece_in_assembly_area``), else the green one; bricks lying in an area (assembly,
+  storage, basket) are not picked; the nearest of the class is taken;
+- ``object: assembled_piece``: one outside the storage area when the place is the storage
+  area (G7), else one in the storage area (G5, G6: pieces shown or collected come from it);
+- ``put_object_in`` with an empty gripper grasps ``object`` first; with no ``place`` it
+  sets the held piece down on the table (``set_down``, e.g. G10 gripper_is_free); an
+  orange brick put into the assembly area goes on top of the green brick lying there;
+- ``push_object`` pushes ``object`` to ``place`` (as ``to``); ``show_object`` shows to the
+  ``human`` role; equal success rates are broken by ``policy_preference``.
 
 Preemption rule (when the selected goal changes while a policy runs):
 
@@ -80,6 +91,7 @@ class ExecutiveConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     atomic_ticks: int = 3  # at most this many ticks to finish an atomic phase before a switch
     reflex: bool = True  # close the gripper when an object is between the pads (while exploring)
     reflex_open_after: int = 2  # reopen after this many ticks if nothing was caught
+    release_after: int = 3  # exploring / learning: put a caught piece down after this many ticks
     learn_every: int = 1  # world-model and utility-model updates every N ticks
     store_every: int = 25  # store learning utility models in LTM every N updates
     table_z: float = -0.18  # m, default table height in the base frame
@@ -123,6 +135,7 @@ class Executive:
         self.failed_at: dict[tuple[str, str], int] = {}
         self.held: dict[str, Any] = {}
         self.reflex_closed: int = -1
+        self.holding_since: int = -1
         self.gripper_cmd: str | None = None
         self._prev: tuple[Observation, Action] | None = None
         self.stats = {"ticks": 0, "errors": 0, "successes": 0, "failures": 0, "aborted": 0}
@@ -412,15 +425,33 @@ class Executive:
             return
         if obs.holding:
             self.reflex_closed = -1
+            self.holding_since = self.holding_since if self.holding_since >= 0 else obs.tick
+            if obs.tick - self.holding_since >= self.cfg.release_after:
+                self._put_down(obs, action)  # learning to grasp: put it down, to grasp it again
             return
+        self.holding_since = -1
         if self.reflex_closed >= 0:
             if obs.tick - self.reflex_closed >= self.cfg.reflex_open_after:
                 action.gripper = "open"
                 self.reflex_closed = -1
             return
         if obs.between_pads and obs.gripper_open:
-            action.gripper = "close"
+            action.gripper = "close"  # the reflex: close, and keep the arm still while closing
+            action.arm, action.mode, action.tool_target = obs.q.copy(), "position", obs.tool.copy()
             self.reflex_closed = obs.tick
+
+    def _put_down(self, obs: Observation, action: Action) -> None:
+        """Lower the held piece to the table (never let it fall from high), then open."""
+        low = self.cfg.table_z + 0.06
+        if obs.tool[2] > low + 0.01:
+            try:
+                q = self.kin.ik((obs.tool[0], obs.tool[1], low), seed=obs.q).q
+                action.arm, action.mode, action.tool_target = q, "velocity", np.array([obs.tool[0], obs.tool[1], low])
+                action.gripper = None
+                return
+            except IKError:
+                pass
+        action.arm, action.mode, action.gripper = obs.q.copy(), "position", "open"
 
     def _next_uses_held(self, goal_id: str, obs: Observation) -> bool:
         if not goal_id or self.knowledge is None:

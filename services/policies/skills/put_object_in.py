@@ -72,10 +72,11 @@ class PutObjectIn(Skill):
 
     def _step(self, obs: Observation) -> StepResult:
         if self.phase == "start" and not obs.holding and self.params.get("object"):
-            gp = {"object": self.params["object"], "timeout": self.timeout}
+            gp = {"object": self.params["object"]}
             if "track_id" in self.params:
                 gp["track_id"] = self.params["track_id"]
             self.sub = GraspObject(self.kin, self.cfg, gp)
+            self.timeout += self.sub.timeout  # the grasp's ticks come on top of the put's
             self.set_phase("grasp")
         if self.phase == "grasp":
             assert self.sub is not None

@@ -53,7 +53,11 @@ class ShowObject(Skill):
             else:
                 cls = self.params.get("object") or ("assembled_piece" if obs.objects("assembled_piece")
                                                     else "green_brick")
-                self.sub = GraspObject(self.kin, self.cfg, {"object": cls, "timeout": self.timeout})
+                gp = {"object": cls}
+                if "track_id" in self.params:
+                    gp["track_id"] = self.params["track_id"]
+                self.sub = GraspObject(self.kin, self.cfg, gp)
+                self.timeout += self.sub.timeout  # the grasp's ticks come on top of the show's
                 self.set_phase("grasp")
         if self.phase == "grasp":
             assert self.sub is not None

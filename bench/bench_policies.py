@@ -1,0 +1,123 @@
+"""Policies benchmark: skill durations (ticks and wall) on the live sim, and the executive's
+step latency (in-process and per tick over the bus), measured side by side in one run.
+
+    python bench/bench_policies.py [--seeds 5]
+
+Starts a router, sim_baxter and perception per scene (bootstrap: grasp, push;
+operational: put, press), runs each skill from the test process as ``policies`` (the same
+RobotIO + Executive the service runs), and prints a table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from motive.testing import running_stack  # noqa: E402
+from services.policies.executive import Executive, ExecutiveConfig  # noqa: E402
+from services.policies.kinematics import ArmKinematics  # noqa: E402
+from tests.policies.kinworld import KinWorld, Obj  # noqa: E402
+from tests.policies.simrun import SimRunner, start_world  # noqa: E402
+
+SKILLS = {
+    "bootstrap": [("grasp_object", {"object": "green_brick"}),
+                  ("push_object", {"object": "orange_brick", "direction": [0, -1], "distance": 0.10})],
+    "operational": [("put_object_in", {"object": "green_brick", "place": "assembly_area"}),
+                    ("press_object", {"object": "button"})],
+}
+
+
+def pct(xs: list[float], p: float) -> float:
+    return float(np.percentile(xs, p)) if xs else float("nan")
+
+
+def in_process(kin: ArmKinematics, n: int = 60) -> dict[str, list[float]]:
+    """Executive.step on the kinematic world: exploration (25 candidates) and a skill tick; IK."""
+    out: dict[str, list[float]] = {"ik": [], "explore step": [], "skill step": []}
+    rng = np.random.default_rng(0)
+    for _ in range(n):
+        p = (rng.uniform(0.55, 0.8), rng.uniform(-0.45, 0.05), rng.uniform(-0.15, 0.0))
+        t0 = time.perf_counter()
+        try:
+            kin.ik(p, seed=kin.ready)
+        except ValueError:
+            pass
+        out["ik"].append((time.perf_counter() - t0) * 1000)
+    ex = Executive(ExecutiveConfig(exploration_goals=["G1"]), kin, None, None)
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+    obs = w.observe()
+    for _ in range(n):
+        o = ex.step(obs, "G1")
+        out["explore step"].append(o.step_ms)
+        obs = w.advance(o.action)
+    for _ in range(n // 10):
+        w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+        ex = Executive(ExecutiveConfig(), kin, None, None)
+        obs = w.observe()
+        ex.start_skill("t", "grasp_object", "grasp_object", {"object": "green_brick"}, obs)
+        for _ in range(20):
+            o = ex.step(obs, "t")
+            out["skill step"].append(o.step_ms)
+            obs = w.advance(o.action)
+            if o.statuses and o.statuses[-1].result != "running":
+                break
+    return out
+
+
+def on_sim(seeds: int) -> tuple[dict[str, dict[str, list[float]]], list[float], list[float]]:
+    res: dict[str, dict[str, list[float]]] = {}
+    step_ms: list[float] = []
+    tick_wall: list[float] = []
+    for scene, skills in SKILLS.items():
+        with tempfile.TemporaryDirectory() as d, running_stack(Path(d)) as st:
+            start_world(st, scene)
+            with st.bus("policies") as bus:
+                r = SimRunner(bus)
+                time.sleep(0.3)
+                r.next_tick()
+                for name, params in skills:
+                    rr = res.setdefault(name, {"ticks": [], "wall": [], "ok": []})
+                    for seed in range(seeds):
+                        r.reset(seed)
+                        ep = r.skill(name, dict(params), max_ticks=50)
+                        rr["ticks"].append(ep.ticks)
+                        rr["wall"].append(ep.wall)
+                        rr["ok"].append(1.0 if ep.result == "success" else 0.0)
+                        step_ms += ep.step_ms
+                        tick_wall.append(ep.wall / max(1, ep.ticks + 1))
+                r.kin.close()
+    return res, step_ms, tick_wall
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=5)
+    args = ap.parse_args()
+    kin = ArmKinematics("right")
+    ip = in_process(kin)
+    print("in-process (ms)            p50     p90     p99")
+    for k, v in ip.items():
+        print(f"  {k:<22} {pct(v, 50):7.2f} {pct(v, 90):7.2f} {pct(v, 99):7.2f}")
+    res, step_ms, tick_wall = on_sim(args.seeds)
+    print(f"\nskills on the sim ({args.seeds} seeds each; 1 tick = 1 s robot time)")
+    print("  skill            success  ticks med [min-max]   wall s med  wall s/tick")
+    for name, rr in res.items():
+        t = rr["ticks"]
+        print(f"  {name:<16} {statistics.mean(rr['ok']):6.2f}   {statistics.median(t):5.1f} [{min(t)}-{max(t)}]"
+              f"         {statistics.median(rr['wall']):6.2f}      {statistics.median(rr['wall']) / statistics.median(t):5.2f}")
+    print(f"\nexecutive step on the sim (ms): p50 {pct(step_ms, 50):.2f}  p90 {pct(step_ms, 90):.2f}  "
+          f"p99 {pct(step_ms, 99):.2f}  (n={len(step_ms)})")
+    print(f"whole lockstep tick, wall (s): median {statistics.median(tick_wall):.3f}")
+    kin.close()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,90 @@
+"""The executive's tick on the kinematic table world: exploration, reflex, world model, failures."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.policies.executive import Executive, ExecutiveConfig
+from services.policies.exploration import ExploreConfig, local_novelty
+from services.policies.types import Observation
+from tests.policies.kinworld import KinWorld, Obj
+
+
+def run(ex, w, goal, n):
+    outs = []
+    obs = w.observe()
+    for _ in range(n):
+        out = ex.step(obs, goal)
+        assert out.action.arm is not None and len(out.action.arm) == 7  # a command every tick
+        outs.append(out)
+        obs = w.advance(out.action)
+    return outs
+
+
+def test_exploration_is_novelty_driven_and_recorded(kin):
+    calls = []
+
+    def novelty(names, rows):
+        calls.append((names, rows))
+        return None  # the motivation service did not answer: local buffer
+
+    cfg = ExecutiveConfig(exploration_goals=["G1"], explore=ExploreConfig(seed=3))
+    ex = Executive(cfg, kin, None, novelty)
+    w = KinWorld(kin, [Obj("orange_brick", [0.70, -0.10], size=[0.02, 0.02, 0.02])])
+    outs = run(ex, w, "G1", 30)
+    assert all(o.statuses[-1].policy == "explore" and o.statuses[-1].result == "running" for o in outs)
+    assert calls and calls[0][0] == cfg.explore.variables and len(calls[0][1]) == cfg.explore.candidates
+    assert len(ex.explorer.trajectory) == 30 and ex.explorer.trajectory[-1]["source"] in ("local", "motivation")
+    tools = np.array([t["target"] for t in ex.explorer.trajectory])
+    assert np.ptp(tools[:, 0]) > 0.15 and np.ptp(tools[:, 1]) > 0.2  # it covers the table
+
+
+def test_exploration_uses_the_motivation_scores(kin):
+    def novelty(names, rows):  # prefer the candidate farthest from the object in focus
+        return [r[names.index("focus_distance")] for r in rows]
+
+    cfg = ExecutiveConfig(exploration_goals=["G1"], explore=ExploreConfig(seed=1))
+    ex = Executive(cfg, kin, None, novelty)
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+    run(ex, w, "G1", 5)
+    assert all(t["source"] == "motivation" for t in ex.explorer.trajectory)
+    assert np.mean([t["predicted"]["focus_distance"] for t in ex.explorer.trajectory]) > 0.15
+
+
+def test_local_novelty_prefers_unvisited_states():
+    buf = [np.zeros(3) for _ in range(5)]
+    nov = local_novelty(buf, np.array([[0.0, 0, 0], [0.1, 0, 0], [0.5, 0, 0]]), 0.5)
+    assert nov[2] == 1.0 and nov[0] < nov[1] < nov[2]
+
+
+def test_reflex_closes_on_object_between_pads_and_world_model_is_surprised(kin):
+    cfg = ExecutiveConfig(exploration_goals=["G1"])
+    ex = Executive(cfg, kin, None, None)
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+    obs = w.observe()
+    # put the tool right over the brick, between the pads
+    q = kin.ik((0.70, -0.20, -0.16), seed=obs.q).q
+    obs = w.advance(ex.step(obs, "").action)
+    w.q, w.tool = q, kin.fk(q)[0]
+    obs = w.observe()
+    assert obs.between_pads
+    out = ex.step(obs, "G1")
+    assert out.action.gripper == "close"
+    obs = w.advance(out.action)
+    assert obs.holding
+    out = ex.step(obs, "G1")  # holding appeared although the model predicted nothing: an effect
+    assert out.world_model is not None and out.world_model.error >= 1.0
+    assert "holding" in out.world_model.variables
+
+
+def test_unknown_goal_without_ltm_goes_safe_and_never_raises(kin):
+    ex = Executive(ExecutiveConfig(), kin, None, None)
+    w = KinWorld(kin, [])
+    out = ex.step(w.observe(), "G42")
+    st = out.statuses[-1]
+    assert st.result == "failure" and "G42 unknown in LTM" in st.reason
+    assert np.allclose(out.action.arm, kin.ready)
+    # a tick with nothing at all (no percept, no gripper) is still answered
+    empty = Observation(tick=5, percept=None, q=kin.ready.copy(), tool=kin.ready_pos.copy(), tool_speed=0.0)
+    out = ex.step(empty, "")
+    assert out.action.arm is not None and out.statuses[-1].result == "idle"
