@@ -123,6 +123,8 @@ class Config(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     stale_ticks: int = 2  # a source older than this many ticks is stale
     far: float = 10.0  # m, focus_distance when nothing is in focus
     held_radius: float = 0.08  # m, an object this close to a closed, holding tip is in the gripper
+    towards_min_x: float = 0.55  # m, a primary tip this far forward (and this high) is held
+    towards_min_z: float = 0.07  # m ...towards the humans: gripper_towards_human (showing a piece)
     keep_occluded: bool = True  # keep objects hidden by the arm (and the held one) in the scene
     occlusion_margin: float = 0.03  # m, something this much nearer than an object hides it
     region_keep: float = 0.8  # a partly hidden region showing less than this of its area keeps its extent

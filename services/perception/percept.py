@@ -55,7 +55,7 @@ SCALARS = (
     "assembled_in_gripper", "assembled", "in_storage", "pieces_in_storage",
     "piece_in_assembly_area", "pieces_in_basket", "basket_present", "bricks_on_table",
     "button_present", "gripper_speed", "focus_distance", "focus_angle", "range",
-    "object_between_pads",
+    "object_between_pads", "gripper_towards_human",
 )
 
 
@@ -293,6 +293,11 @@ class PerceptionCore:
             focus_angle=fobj.angle.get(cfg.primary, 0.0) if fobj else 0.0,
             range=float(rng.distance) if rng else float(cfg.far),
             object_between_pads=float(bool(rng and rng.object_between_pads)),
+            gripper_towards_human=float(
+                primary_tip is not None
+                and primary_tip[0] >= cfg.towards_min_x
+                and primary_tip[2] >= cfg.towards_min_z
+            ),
         )
         scalars = {k: float(s[k]) for k in SCALARS}
         return Percept(
