@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 from motive.bus import Bus, BusConfig
 from motive.keys import KeyDef, KeySpace
@@ -23,9 +26,34 @@ def bus_config(args: argparse.Namespace) -> BusConfig:
     return bus_config_from(args)
 
 
-def open_bus(args: argparse.Namespace, name: str) -> Bus:
-    """A client bus from the flags / environment (use in a ``with`` block)."""
-    return Bus(bus_config(args), name)
+CLOSE_TIMEOUT = 10.0  # s a command waits for its Zenoh session to close before it gives up
+
+
+def _close_hung(name: str) -> None:
+    print(f"motive: the Zenoh session of '{name}' did not close within {CLOSE_TIMEOUT:.0f} s; "
+          "exiting anyway", file=sys.stderr, flush=True)
+    os._exit(3)
+
+
+@contextmanager
+def open_bus(args: argparse.Namespace, name: str) -> Iterator[Bus]:
+    """A client bus from the flags / environment, closed on exit of the ``with`` block.
+
+    Closing is guarded: a session whose close hangs (seen once with a router that went away
+    at the same moment) ends the process with exit code 3 after CLOSE_TIMEOUT seconds, so a
+    command never hangs.
+    """
+    bus = Bus(bus_config(args), name)
+    try:
+        yield bus
+    finally:
+        guard = threading.Timer(CLOSE_TIMEOUT, _close_hung, args=(name,))
+        guard.daemon = True
+        guard.start()
+        try:
+            bus.close()
+        finally:
+            guard.cancel()
 
 
 def setup_logging(verbose: bool = False) -> None:

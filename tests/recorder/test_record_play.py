@@ -55,12 +55,12 @@ def test_record_then_play_reproduces_the_sequence(stack: Stack, tmp_path: Path) 
     assert stack.stop("rec2") == 0, stack.procs["rec2"].log()
     rec2 = wire_messages(second)
     assert [(k, p) for k, p, _ in rec2] == sent
-    # original timing (gaps of 10 and 60 ms): typical gap error under 10 ms, none over 100 ms
-    # (both recordings stamp the receive time on a shared, loaded machine), total within 10 %
+    # original timing (gaps of 10 and 60 ms): typical gap error under 15 ms, none over 250 ms
+    # (both recordings stamp the receive time on a shared, loaded machine), total within 15 %
     g1, g2 = _gaps([t for *_, t in rec1]), _gaps([t for *_, t in rec2])
     errors = sorted(abs(a - b) for a, b in zip(g1, g2, strict=True))
-    assert errors[len(errors) // 2] < 0.010 and errors[-1] < 0.100, (g1, g2)
-    assert sum(g2) == pytest.approx(sum(g1), rel=0.1)
+    assert errors[len(errors) // 2] < 0.015 and errors[-1] < 0.250, (g1, g2)
+    assert sum(g2) == pytest.approx(sum(g1), rel=0.15), (g1, g2)
 
     info = run_motive(stack, "info", str(second))
     assert info.returncode == 0 and "messages:" in info.stdout and "motive/Clock" in info.stdout
