@@ -114,9 +114,13 @@ drives:
     # Fig. 6-left: rises with the world model's prediction error e, ~0 when the effect is
     # predicted. A logistic centred at e = 0.3 (the effect threshold of effectance.py and of
     # goal G2): 0.03 at e = 0, 0.5 at 0.3, 0.97 at 0.6.
-    # e: the latest prediction error, or the error related to a virtual goal not mastered yet
-    # (services/motivation/effectance.py), so the drive stays up until the goal is learned
-    input: "max(prediction_error, virtual_error)"
+    # e: the latest prediction error only. In 4.3 the skills are already learned (the LTM
+    # holds their goals and utility models); here effectance reacts to a surprise for a step
+    # and does not stay on an unmastered virtual goal (`virtual_error`, as in the bootstrap
+    # experiment): with c_effectance 1.0 a lingering virtual goal would outrank the task,
+    # the humans and the light whenever the executive's world model is imperfect, and
+    # Fig. 9 says the behaviour depends only on the order of those three coefficients.
+    input: prediction_error
     function: {type: logistic, k: 12.0, x0: 0.3}
     coefficient: 1.0
     regulation:

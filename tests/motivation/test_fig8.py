@@ -213,8 +213,12 @@ def test_virtual_goal_created_on_an_unpredicted_push_and_retired_once_mastered()
     assert eff.raw < 0.1  # mastered: the effectance drive is back near its floor
 
 
-def test_an_unmastered_virtual_goal_keeps_the_effectance_drive_up():
-    m = motivation()
+def test_an_unmastered_virtual_goal_keeps_the_bootstrap_effectance_drive_up():
+    from services.motivation.store import load_memory_file
+    from tests.motivation.helpers import REPO
+
+    m = motivation(load_memory_file(REPO / "experiments/bootstrap/ltm.yaml"),
+                   drives=REPO / "experiments/bootstrap/drives.yaml")
     m.step(_obj_percept(0, 0.50, 0.05, 0.02))
     m.step(_obj_percept(1, 0.55, 0.0, 0.3))
     m.effectance.on_error(wm(1, 0.9))
@@ -224,7 +228,8 @@ def test_an_unmastered_virtual_goal_keeps_the_effectance_drive_up():
     for t in range(3, 23):
         s = m.step(_obj_percept(t, 0.55, 0.0, 0.3)).state
     eff = next(d for d in s.drives if d.name == "effectance")
-    assert eff.raw > 0.9 and s.selected_drive == "effectance"
+    vid = next(iter(m.effectance.active))
+    assert eff.raw > 0.9 and by_id(s)[vid].activation > 0.9
 
 
 def test_a_tick_going_back_resets_the_step_state_and_replays_identically():
