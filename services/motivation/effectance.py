@@ -20,8 +20,9 @@ manages virtual goals (sections 3.2 and 4.2):
   an active virtual goal's predicate already holds.
 * interest: the world-model error related to the goal: the error that created it, then
   moved towards the error seen each time the goal is reached, fading slowly with time. The
-  largest interest is the internal scalar ``virtual_error``; the effectance drive reads
-  ``max(prediction_error, virtual_error)``, so it stays active until the goal is mastered.
+  largest interest is the internal scalar ``virtual_error``; a drive that reads
+  ``max(prediction_error, virtual_error)`` (experiments/bootstrap/drives.yaml) stays active
+  until the goal is mastered.
 * retirement: once it is reached consistently (``retire_reaches`` rising edges of its
   predicate within the last ``retire_window`` steps) while the prediction error is low (the
   mean error at its last ``retire_reaches`` reaches below ``retire_error``), it is retired
