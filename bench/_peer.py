@@ -47,8 +47,17 @@ def main() -> int:
     cfg = BusConfig(mode=args.zmode, connect=[args.connect], ns=args.ns, robot=args.robot,
                     listen=["tcp/127.0.0.1:0"] if args.zmode == "peer" else [])
     stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
+
+    def on_signal(*_: object) -> None:
+        stop.set()
+        # zenoh's session close can hang when the router goes away at the same moment
+        # (reproduced with raw zenoh-python too): never outlive that by more than 10 s
+        guard = threading.Timer(10.0, os._exit, args=(3,))
+        guard.daemon = True
+        guard.start()
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
     result: dict[str, object] = {"mode": args.mode}
     count = [0, 0]  # messages, bytes
     lat: list[float] = []
