@@ -145,3 +145,14 @@ def test_echo_exits_on_sigterm(stack: Stack) -> None:
     time.sleep(1.0)
     proc.terminate()
     assert proc.wait(10) == 0
+
+
+def test_topics_all_lists_unseen_contract_keys(stack: Stack) -> None:
+    with publishing(stack, 20, _clock):
+        out = run_motive(stack, "topics", "--duration", "1", "--all", timeout=30)
+    assert out.returncode == 0, out.stderr
+    rows = {line.split()[0]: line.split() for line in out.stdout.splitlines()[1:]}
+    prefix = f"{stack.ns}/{stack.robot}"
+    assert int(rows[f"{prefix}/clock"][2]) > 5
+    assert rows[f"{prefix}/percept"][1:3] == ["motive/Percept", "0"]
+    assert rows[f"{prefix}/sensors/gripper/{{side}}"][1] == "motive/GripperState"
