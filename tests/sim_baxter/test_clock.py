@@ -124,3 +124,11 @@ def test_sigterm_exits_promptly(stack) -> None:
     t0 = time.monotonic()
     assert stack.stop("sim_baxter", timeout=5) == 0
     assert time.monotonic() - t0 < 3.0
+
+
+def test_a_bad_scenario_file_stops_the_start_naming_the_field(stack, tmp_path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nobjects:\n  - {name: g, cls: green_brick, xy: [0.7]}\n")
+    proc = stack.start_service("sim_baxter", "--set", f"scenario={bad}")
+    assert proc.popen.wait(30) != 0
+    assert "bad.yaml: $.objects[0].xy" in proc.log(), proc.log()[-2000:]
