@@ -37,6 +37,7 @@ class Obj:
     graspable: bool = True
     flat: bool = False
     z0: float = TABLE_Z  # bottom
+    captured: bool = False  # between the open fingers (entered from above)
 
     @property
     def top(self) -> float:
@@ -58,7 +59,7 @@ class KinWorld:
         self.light = 0.5
         self.motivation: MotivationState | None = None
 
-    def between(self) -> Obj | None:
+    def between(self) -> Obj | None:  # noqa: D401
         for o in self.objects:
             if o.flat or o is self.held:
                 continue
@@ -78,7 +79,14 @@ class KinWorld:
                 p = self.kin.fk(q)[0]
                 if self.held is None:
                     for o in self.objects:
-                        if o.flat or o is self.between():
+                        if o.flat:
+                            continue
+                        in_pads = (abs(p[0] - o.xy[0]) < o.size[0] / 2 + 0.005
+                                   and abs(p[1] - o.xy[1]) < o.size[1] / 2 + 0.005)
+                        if not in_pads or p[2] >= o.top:
+                            o.captured = False
+                        elif self.opening > 0.5 and (o.captured or self.tool[2] >= o.top):
+                            o.captured = True  # came down onto it with open fingers: between the pads
                             continue
                         if o.z0 - 0.01 < p[2] < o.top:
                             d = np.array(o.xy) - p[:2]

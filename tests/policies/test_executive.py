@@ -66,6 +66,7 @@ def test_reflex_closes_on_object_between_pads_and_world_model_is_surprised(kin):
     q = kin.ik((0.70, -0.20, -0.16), seed=obs.q).q
     obs = w.advance(ex.step(obs, "").action)
     w.q, w.tool = q, kin.fk(q)[0]
+    w.objects[0].captured = True  # placed there from above
     obs = w.observe()
     assert obs.between_pads
     out = ex.step(obs, "G1")
