@@ -274,10 +274,17 @@ def layer_cost(n: int = 20000, reps: int = 7) -> tuple[float, float]:
     return statistics.median(raw_t), statistics.median(bus_t)
 
 
+def dora_cli() -> str | None:
+    """The dora CLI: next to this interpreter (a venv's bin/), else on PATH."""
+    beside = Path(sys.executable).parent / "dora"
+    return str(beside) if beside.exists() else shutil.which("dora")
+
+
 def dora_available() -> str:
     """'' if dora can run here, else why not."""
-    if shutil.which("dora") is None:
-        return "the `dora` CLI (PyPI dora-rs-cli) is not on PATH"
+    if dora_cli() is None:
+        return ("the `dora` CLI is not installed (pip install '.[bench]' installs dora-rs and "
+                "dora-rs-cli 1.1.0)")
     try:
         import dora  # noqa: F401
     except ImportError as exc:
@@ -288,8 +295,8 @@ def dora_available() -> str:
 def dora_run(nodes: str, workdir: Path, timeout: float) -> None:
     df = workdir / "dataflow.yml"
     df.write_text(f"nodes:\n{nodes}")
-    proc = subprocess.run(["dora", "run", str(df)], cwd=workdir, capture_output=True, text=True,
-                          timeout=timeout)
+    proc = subprocess.run([dora_cli() or "dora", "run", str(df)], cwd=workdir, capture_output=True,
+                          text=True, timeout=timeout)
     if proc.returncode != 0:
         raise RuntimeError(f"dora run failed ({proc.returncode}):\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
 
