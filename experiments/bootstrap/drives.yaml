@@ -19,5 +19,6 @@ drives:
     # (services/motivation/effectance.py), so the drive stays up until the goal is learned
     input: "max(prediction_error, virtual_error)"
     function: {type: logistic, k: 12.0, x0: 0.3}
+    virtual_goals: true   # 4.2: an unpredicted effect becomes a virtual goal (push, grasp)
     coefficient: 1.0
     regulation: {type: heterostatic, floor: 0.01, reduced_delta: 0.4}

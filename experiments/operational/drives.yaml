@@ -122,6 +122,11 @@ drives:
     # Fig. 9 says the behaviour depends only on the order of those three coefficients.
     input: prediction_error
     function: {type: logistic, k: 12.0, x0: 0.3}
+    # no virtual goals here: 4.3 starts from learned skills, and a virtual goal fed by this
+    # drive (c 1.0) would take the robot away from the task and the operators each time the
+    # executive's world model is surprised. Its only goal is then G2, which is reached
+    # (unavailable) exactly while the error is high, so effectance rarely takes control.
+    virtual_goals: false
     coefficient: 1.0
     regulation:
       type: heterostatic

@@ -214,8 +214,9 @@ class Motivation:
         # late, at the previous percept, with the error reported for exactly that tick
         vg = None
         e_prev = None
-        if (prev is not None and self.last_tick is not None
-                and self.cfg.effectance.drive in self.spec.drives):
+        eff_spec = self.spec.drives.get(self.cfg.effectance.drive)
+        if (prev is not None and self.last_tick is not None and eff_spec is not None
+                and eff_spec.virtual_goals):
             e_prev = self.effectance.error_of(self.last_tick)
             if e_prev is not None:
                 vg = self.effectance.detect(self.last_tick, prev, self.prev2_env, e_prev)

@@ -154,6 +154,9 @@ class DriveSpec(Struct):
     coefficient: Coef = 1.0
     regulation: Regulation = msgspec.field(default_factory=Heterostatic)
     need: str = ""  # the need n_j this drive serves (documentation)
+    # the effectance drive (services/motivation/effectance.py) makes virtual goals where an
+    # unpredicted effect happens, linked to it, only when this is true
+    virtual_goals: bool = False
     doc: str = ""
 
 

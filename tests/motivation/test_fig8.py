@@ -170,8 +170,24 @@ def wm(tick, error):
                            actual=[])
 
 
+def with_virtual_goals(m):
+    """The operational spec with virtual goals switched on for the effectance drive."""
+    m.spec.drives["effectance"] = msgspec.structs.replace(m.spec.drives["effectance"],
+                                                          virtual_goals=True)
+    return m
+
+
+def test_no_virtual_goals_unless_the_drive_spec_asks_for_them():
+    m = motivation()
+    m.step(_obj_percept(0, 0.50, 0.05, 0.02))
+    m.step(_obj_percept(1, 0.55, 0.0, 0.3))
+    m.effectance.on_error(wm(1, 0.9))
+    res = m.step(_obj_percept(2, 0.55, 0.0, 0.3))
+    assert not [e for e in res.events if e.kind == "virtual_goal_created"]
+
+
 def test_virtual_goal_created_on_an_unpredicted_push_and_retired_once_mastered():
-    m = motivation(effectance={"retire_reaches": 3, "retire_window": 30})
+    m = with_virtual_goals(motivation(effectance={"retire_reaches": 3, "retire_window": 30}))
     m.step(_obj_percept(0, 0.50, 0.05, 0.02))  # the gripper at the brick
     m.step(_obj_percept(1, 0.55, 0.0, 0.3))  # the brick has moved 5 cm
     m.effectance.on_error(wm(1, 0.9))  # the executive's world model did not predict it
