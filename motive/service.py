@@ -141,6 +141,8 @@ def main(service_cls: type[Service[Any]], argv: list[str] | None = None) -> int:
                 close = getattr(service, "close", None)
                 if close:
                     close()
+                # closing a session can hang if the router goes away at the same moment
+                _exit_if_stuck(log, CLOSE_TIMEOUT)
     except Exception:
         log.exception("service failed")
         code = 1
@@ -149,6 +151,22 @@ def main(service_cls: type[Service[Any]], argv: list[str] | None = None) -> int:
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)  # zenoh threads may linger after close; never hang at exit
+
+
+CLOSE_TIMEOUT = 10.0  # s: a shutdown that takes longer is cut short with os._exit(3)
+
+
+def _exit_if_stuck(log: logging.Logger, timeout: float) -> None:
+    """Start a daemon timer that ends the process if the shutdown hangs."""
+
+    def bail() -> None:
+        log.error("shutdown hung for %.0f s (zenoh session close); exiting", timeout)
+        logging.shutdown()
+        os._exit(3)
+
+    timer = threading.Timer(timeout, bail)
+    timer.daemon = True
+    timer.start()
 
 
 def default_config_path(package_file: str, name: str = "config.yaml") -> str | None:
