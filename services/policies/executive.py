@@ -79,6 +79,12 @@ def inside(obs: Observation, o: Any) -> str:
     return ""
 
 
+def kn_policy_model(knowledge: Any, policy_id: str) -> str:
+    """The model id a utility_model policy follows ("" if none)."""
+    pol = knowledge.policy(policy_id) if knowledge is not None else None
+    return pol.model_id if pol is not None else ""
+
+
 class ExecutiveConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     skills: SkillConfig = msgspec.field(default_factory=SkillConfig)
     explore: ExploreConfig = msgspec.field(default_factory=ExploreConfig)
@@ -273,7 +279,9 @@ class Executive:
             return Running(goal_id, pid, "explore", None, ctx, obs.tick), None
         if skill == "utility_model":
             if goal_id not in self.learners and goal.origin != "virtual":
-                return Running(goal_id, "explore", "explore", None, ctx, obs.tick), None  # no model yet
+                lr = self._load_learner(goal_id, goal, kn_policy_model(self.knowledge, pid))
+                if lr is None:
+                    return Running(goal_id, "explore", "explore", None, ctx, obs.tick), None  # no model yet
             lr = self.learners.get(goal_id)
             if lr is None:
                 lr = self.learners[goal_id] = UtilityLearner(self.kin, goal_id, goal, self.cfg)
@@ -288,6 +296,26 @@ class Executive:
             params.setdefault("table_z", self.cfg.table_z)
         sk = cls(self.kin, self.cfg.skills, params)
         return Running(goal_id, pid, skill, sk, ctx, obs.tick), None
+
+    def _load_learner(self, goal_id: str, goal: Any, model_id: str) -> UtilityLearner | None:
+        """A stored utility model (a skill learned earlier) from the LTM, to follow and refine."""
+        if not model_id or self.knowledge is None:
+            return None
+        try:
+            from services.policies.utility import UtilityModel
+
+            m = self.knowledge.client.get_model(model_id)
+            lr = UtilityLearner(self.kin, goal_id, goal, self.cfg)
+            lr.um = UtilityModel.from_model(m)
+            lr.policy_id = model_id
+            pol = self.knowledge.policy(m.policy or model_id)
+            if not lr.cls and pol is not None:
+                lr.cls = str(pol.params.get("object", ""))
+            self.learners[goal_id] = lr
+            return lr
+        except Exception as exc:  # noqa: BLE001 - the LTM may be away: explore instead
+            log.warning("utility model %s not loaded: %s", model_id, exc)
+            return None
 
     def start_skill(self, goal_id: str, policy: str, skill: str, params: dict[str, Any], obs: Observation) -> None:
         """Run a skill directly (tests, benchmarks, designer tools): no LTM involved."""
@@ -356,6 +384,9 @@ class Executive:
 
         if cur is not None and cur.goal in achieved:
             cur.achieved = True
+        for gid, lr in self.learners.items():  # a reach in the tick motivation switched away
+            if gid in achieved and not (cur is not None and cur.goal == gid == goal_id):
+                lr.credit(obs, obs.tick)
         # --- preemption ---
         if cur is not None and cur.goal != goal_id and cur.then is None:
             sk = cur.skill

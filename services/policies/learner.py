@@ -38,6 +38,7 @@ class UtilityLearner:
         self.steps = 0
         self._stored_at = 0
         self.last_u = 0.0
+        self.last_tick = -10**9
 
     def _object(self, obs: Observation):
         if self.cls:
@@ -51,8 +52,28 @@ class UtilityLearner:
             return o
         return None
 
+    def features(self, obs: Observation) -> tuple[float, float] | None:
+        o = self._object(obs)
+        if o is None:
+            return None
+        return float(o.distance.get("right", np.linalg.norm(np.array(o.position) - obs.tool))), obs.tool_speed
+
+    def credit(self, obs: Observation, tick: int, window: int = 3) -> bool:
+        """The goal was reached although this learner no longer runs (motivation switched the
+        goal in the very tick it was reached): close its trace as reached, if it ran lately."""
+        if not self.um.trace or tick - self.last_tick > window:
+            self.um.trace = []
+            return False
+        f = self.features(obs)
+        if f is None:
+            return False
+        self.um.observe(f[0], f[1], True)
+        self.last_tick = -10**9
+        return True
+
     def step(self, obs: Observation, achieved: bool, wm: WorldModelError | None) -> StepResult:
         self.steps += 1
+        self.last_tick = obs.tick
         o = self._object(obs)
         if o is None:
             return StepResult(Action(arm=obs.q.copy()), "search", "running",
