@@ -23,7 +23,9 @@ top goal that can be done now: G7 while an assembled piece is in the gripper, ot
 G9, G8 (grasp a brick) or G10 (free the gripper), whichever is the first available going
 down. Ties go to virtual, then discovered, then innate goals (a goal the robot found is more
 specific than the designer's generic one: a virtual goal beats G2 for effectance), then to
-the smaller goal id (string order), so the result is deterministic.
+the goal with more context conditions (more specific to the situation: with the button on
+the table the switch G4 beats asking a human G3 for light), then to the smaller goal id
+(string order), so the result is deterministic.
 Retired goals and learned edges with ``evidence < min_evidence`` take no part.
 
 Context conditions, predicates and the dependency cache: each is a motive.expr expression,
@@ -514,9 +516,12 @@ class DriveGoalGraph:
         self.table.finish()
         self._owner = np.array(owner, dtype=np.int64)
         self._pred_idx = np.array(self.pred_i, dtype=np.int64)
+        # tie rank: virtual, then discovered, then innate goals; within each, goals with more
+        # context conditions (more specific to the situation) first
         rank = {"virtual": 0, "discovered": 1}
-        self._origin_rank = np.array([rank.get(self.goals[g].goal.origin, 2) for g in ids],
-                                     dtype=np.int64)
+        self._origin_rank = np.array(
+            [rank.get(self.goals[g].goal.origin, 2) * 1000 - min(len(self.goals[g].contexts), 999)
+             for g in ids], dtype=np.int64)
         ctx_idx = [ci for row in self.ctx_i for ci, _ in row]
         self._ctx_idx = np.array(ctx_idx, dtype=np.int64)
         self._ctx_owner = self._owner[self._ctx_idx] if ctx_idx else np.zeros(0, dtype=np.int64)
@@ -610,7 +615,7 @@ class DriveGoalGraph:
 
     def ranking(self, act: np.ndarray) -> np.ndarray:
         """Goal indices by activation (descending); ties: virtual, then discovered, then
-        innate goals (learned goals are the more specific ones), then by id."""
+        innate goals, then more context conditions first, then by id."""
         return np.lexsort((np.arange(len(act)), self._origin_rank, -act))
 
     def select(self, view: StepView, weighted: Mapping[str, float]) -> Selection:

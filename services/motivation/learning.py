@@ -11,9 +11,12 @@ once, so it counts from the next step, and written to LTM, so it survives a rest
    asking a human (G3) made a piece graspable (G8), so G8 now passes its activation to G3.
    If A is already linked to B the availability is explained and nothing is learned. When
    several goals of one chain are unlocked at once (G7, G11, G9 and G8 share a context in
-   Fig. 8) only the deepest (G8) gets the edge: its ancestors reach A through it. Goals
-   that only serve ``exclude_drives`` (novelty's G1 is reached all the time by exploration)
-   are never taken as A, except virtual goals (stepping stones, section 3.3).
+   Fig. 8) only the deepest (G8) gets the edge: its ancestors reach A through it. Nothing is
+   learned for B while the robot was pursuing B or a goal on B's chain (the pursuit explains
+   it); in 4.3.4 it was exploring for novelty (G1) when G3 made G8 reachable. Goals
+   that only serve ``exclude_drives`` (G1 and G2 are reached all the time by exploration and
+   a surprised world model) are never taken as A, except virtual goals (stepping stones,
+   section 3.3).
 2. Goals for a drive. When a drive of a kind in ``goal_drive_kinds`` is reduced while the
    robot was not pursuing a goal of that drive and no goal of that drive was reached in the
    last ``explain_window`` steps, the change of the percept that came with the reduction
@@ -39,7 +42,9 @@ from services.motivation.graph import DriveGoalGraph, StepView
 class LearningConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     subgoals: bool = True  # rule 1
     subgoal_window: int = 30  # steps between achieving A and B becoming available
-    exclude_drives: list[str] = msgspec.field(default_factory=lambda: ["novelty"])
+    # goals serving only these drives are never taken as A: G1 (novelty) and G2 (effectance)
+    # are reached all the time by exploration and a surprised world model
+    exclude_drives: list[str] = msgspec.field(default_factory=lambda: ["novelty", "effectance"])
     goals: bool = True  # rule 2
     goal_drive_kinds: list[str] = msgspec.field(default_factory=lambda: ["operational"])
     explain_window: int = 3  # a goal of the drive reached this recently explains a reduction
@@ -109,12 +114,14 @@ class Learner:
         while self.recent and self.recent[0][0] < tick - max(w, self.cfg.explain_window):
             self.recent.popleft()
         if self.cfg.subgoals:
-            out += self._subgoals(tick, graph, view)
+            out += self._subgoals(tick, graph, view, selected_before)
         if self.cfg.goals and prev is not None:
             out += self._goals(tick, graph, reduced, selected_before, env, prev)
         return out
 
-    def _subgoals(self, tick: int, graph: DriveGoalGraph, view: StepView) -> list[Learned]:
+    def _subgoals(
+        self, tick: int, graph: DriveGoalGraph, view: StepView, selected_before: str
+    ) -> list[Learned]:
         out: list[Learned] = []
         recent = [(t, g) for t, g in self.recent if t >= tick - self.cfg.subgoal_window]
         if not recent:
@@ -131,6 +138,8 @@ class Learner:
         cands_a = sorted({g for t, g in recent if t == t_a})
         around = {a: graph.descendants(a) | graph.ancestors(a) for a in cands_a}
         for b in unlocked:
+            if selected_before and selected_before in graph.goals and graph.linked(selected_before, b):
+                continue  # the robot was working on b's own chain: that explains it
             cands = sorted(g for t, g in recent if t == t_a and g != b)
             if not cands:
                 continue

@@ -285,3 +285,14 @@ def test_a_retired_point_is_not_made_a_virtual_goal_again_at_once():
     assert eff.detect(5, env, None, 0.9) is None
     again = eff.detect(12, env, None, 0.9)
     assert again is not None and again.id != g.id
+
+
+def test_with_equal_weights_the_switch_beats_asking_because_it_is_more_specific():
+    r = Runner(motivation(fig8_data(energy_g3_weight=None)))
+    r.steps(2)
+    s = r.step(light=0.0).state
+    g = by_id(s)
+    assert g["G3"].activation == g["G4"].activation
+    assert s.selected_goal == "G4"
+    s = r.step(button_present=0.0).state
+    assert s.selected_goal == "G3"
