@@ -4,19 +4,19 @@ Two rules, applied after every step (what they produce is applied to the in-memo
 once, so it counts from the next step, and written to LTM, so it survives a restart):
 
 1. Sub-goals (section 4.3.4). When goal B becomes available because its context came to
-   hold (context false at the previous step, true now, predicate not yet true), the most recent goal A achieved (rising edge of its predicate) in
-   the last ``subgoal_window`` steps is taken as what made B reachable. If A and B are not
-   already on one path of the graph, A becomes a sub-goal of B: the edge B -> A (``src`` the
-   parent B, ``dst`` the sub-goal A, origin ``learned``) - the dashed 'G3 -> G8' of Fig. 8:
-   asking a human (G3) made a piece graspable (G8), so G8 now passes its activation to G3.
-   If A is already linked to B the availability is explained and nothing is learned. When
-   several goals of one chain are unlocked at once (G7, G11, G9 and G8 share a context in
-   Fig. 8) only the deepest (G8) gets the edge: its ancestors reach A through it. Nothing is
-   learned for B while the robot was pursuing B or a goal on B's chain (the pursuit explains
-   it); in 4.3.4 it was exploring for novelty (G1) when G3 made G8 reachable. Goals
-   that only serve ``exclude_drives`` (G1 and G2 are reached all the time by exploration and
-   a surprised world model) are never taken as A, except virtual goals (stepping stones,
-   section 3.3).
+   hold (context false for at least ``min_blocked`` steps in a row, true now, predicate not
+   yet true), the most recent goal A achieved (rising edge of its predicate) in the last
+   ``subgoal_window`` steps, and while B was blocked, is taken as what made B reachable.
+   A becomes a sub-goal of B: the edge B -> A (``src`` the parent B, ``dst`` the sub-goal
+   A, origin ``learned``) - the dashed 'G3 -> G8' of Fig. 8: asking a human (G3) made a
+   piece graspable (G8), so G8 now passes its activation to G3. Nothing is learned when
+   A and B are already on one path (the graph explains it), or when the robot was pursuing
+   B or a goal of B's chain at the previous step (the pursuit explains it; in 4.3.4 it was
+   exploring for novelty, G1). When several goals of one chain are unlocked at once (G7,
+   G9, G11 and G8 in Fig. 8) only the deepest (G8) gets the edge: its ancestors reach A
+   through it. Goals that only serve ``exclude_drives`` (G1 and G2 are reached all the time
+   by exploration and a surprised world model) are never taken as A, except virtual goals
+   (stepping stones, section 3.3).
 2. Goals for a drive. When a drive of a kind in ``goal_drive_kinds`` is reduced while the
    robot was not pursuing a goal of that drive and no goal of that drive was reached in the
    last ``explain_window`` steps, the change of the percept that came with the reduction
@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import msgspec
+import numpy as np
 
 from motive.messages.ltm import Edge, Goal
 from services.motivation.graph import DriveGoalGraph, StepView
@@ -42,6 +43,9 @@ from services.motivation.graph import DriveGoalGraph, StepView
 class LearningConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     subgoals: bool = True  # rule 1
     subgoal_window: int = 30  # steps between achieving A and B becoming available
+    # B must have been blocked (context false) this many steps in a row, and A reached while
+    # it was: a context that flickers (an occluded object) teaches nothing
+    min_blocked: int = 3
     # goals serving only these drives are never taken as A: G1 (novelty) and G2 (effectance)
     # are reached all the time by exploration and a surprised world model
     exclude_drives: list[str] = msgspec.field(default_factory=lambda: ["novelty", "effectance"])
@@ -76,6 +80,8 @@ class Learner:
         self.drive_kinds = dict(drive_kinds)
         self.recent: deque[tuple[int, str]] = deque()  # (tick, goal) achievements, oldest first
         self.next_id = 1
+        self._ids: list[str] | None = None
+        self._blocked = np.zeros(0, dtype=np.int64)  # consecutive steps with the context false
 
     def adopt(self, goals: list[Goal]) -> None:
         p = self.cfg.id_prefix
@@ -85,6 +91,19 @@ class Learner:
 
     def reset(self) -> None:
         self.recent.clear()
+        self._ids = None
+        self._blocked = np.zeros(0, dtype=np.int64)
+
+    def _blocked_before(self, view: StepView) -> np.ndarray:
+        """Consecutive blocked steps of each goal up to the previous step (aligned with
+        ``view.ids``); then counts this step."""
+        if self._ids is not view.ids:
+            old = dict(zip(self._ids or [], self._blocked.tolist(), strict=True))
+            self._blocked = np.array([old.get(g, 0) for g in view.ids], dtype=np.int64)
+            self._ids = view.ids
+        before = self._blocked.copy()
+        self._blocked = np.where(view.ok, 0, self._blocked + 1)
+        return before
 
     def _serves_only_excluded(self, graph: DriveGoalGraph, gid: str) -> bool:
         node = graph.goals.get(gid)
@@ -113,21 +132,24 @@ class Learner:
                 self.recent.append((tick, gid))
         while self.recent and self.recent[0][0] < tick - max(w, self.cfg.explain_window):
             self.recent.popleft()
+        blocked = self._blocked_before(view)
         if self.cfg.subgoals:
-            out += self._subgoals(tick, graph, view, selected_before)
+            out += self._subgoals(tick, graph, view, selected_before, blocked)
         if self.cfg.goals and prev is not None:
             out += self._goals(tick, graph, reduced, selected_before, env, prev)
         return out
 
     def _subgoals(
-        self, tick: int, graph: DriveGoalGraph, view: StepView, selected_before: str
+        self, tick: int, graph: DriveGoalGraph, view: StepView, selected_before: str,
+        blocked: np.ndarray,
     ) -> list[Learned]:
         out: list[Learned] = []
         recent = [(t, g) for t, g in self.recent if t >= tick - self.cfg.subgoal_window]
         if not recent:
             return out
-        # goals whose context has just come to hold (and that are not achieved yet)
-        unlocked = [view.ids[i] for i in view.unlocked()]
+        # goals whose context has just come to hold (and that are not achieved yet), after
+        # being blocked for at least min_blocked steps
+        unlocked = [view.ids[i] for i in view.unlocked() if blocked[i] >= self.cfg.min_blocked]
         if not unlocked:
             return out
         # the most recent achievement; ties (same tick) by goal id
@@ -140,6 +162,8 @@ class Learner:
         for b in unlocked:
             if selected_before and selected_before in graph.goals and graph.linked(selected_before, b):
                 continue  # the robot was working on b's own chain: that explains it
+            if t_a <= tick - int(blocked[view.index[b]]):
+                continue  # A was reached before B got blocked: no evidence
             cands = sorted(g for t, g in recent if t == t_a and g != b)
             if not cands:
                 continue
