@@ -162,7 +162,7 @@ class Learner:
         for b in unlocked:
             if selected_before and selected_before in graph.goals and graph.linked(selected_before, b):
                 continue  # the robot was working on b's own chain: that explains it
-            if t_a <= tick - int(blocked[view.index[b]]):
+            if t_a < tick - int(blocked[view.index[b]]):
                 continue  # A was reached before B got blocked: no evidence
             cands = sorted(g for t, g in recent if t == t_a and g != b)
             if not cands:

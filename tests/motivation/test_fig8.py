@@ -301,8 +301,8 @@ def test_with_equal_weights_the_switch_beats_asking_because_it_is_more_specific(
 def test_a_flickering_context_or_an_older_achievement_teaches_nothing():
     r = Runner(motivation())
     r.steps(3)
-    r.step(piece_in_gripper=1.0, holding=1.0, gripper_free=0.0)  # G8 reached
-    out = r.steps(1, button_present=0.0)  # the arm hides the button for one step
+    # the arm hides the button for one step, just as G8 is reached
+    out = r.steps(1, button_present=0.0, piece_in_gripper=1.0, holding=1.0, gripper_free=0.0)
     out += r.steps(2, button_present=1.0)
     assert not [e for res in out for e in res.events if e.kind == "edge_learned"]
     # blocked long enough, but G8 was reached before the button went away: no evidence
