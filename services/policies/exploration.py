@@ -45,6 +45,7 @@ class ExploreConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     exponent: float = 0.5  # n
     query_timeout: float = 0.3  # s
     speed: float = 0.5
+    max_ik: int = 6  # IK attempts per tick (most novel first)
     trajectory: int = 2000  # executed steps kept
     seed: int = 0
 
@@ -125,7 +126,7 @@ class Explorer:
         cands = self.candidates(obs)
         preds = [self.predict(obs, t) for t in cands]
         nov, source = self.score(obs, preds)
-        for k in np.argsort(-nov):
+        for k in np.argsort(-nov)[: self.cfg.max_ik]:  # bounded: a failing IK costs tens of ms
             t = cands[int(k)]
             try:
                 res = self.kin.ik(t, 0.0, seed=obs.q)

@@ -29,12 +29,16 @@ class UtilityLearner:
         self.goal_id = goal_id
         target = dict(getattr(goal, "target", {}) or {})
         self.cls = str(target.get("object", ""))
+        # the kind of effect (from the motivation's effect detector): a push is made with the
+        # fingers closed; for anything else the fingers stay open and the reflex closes them
+        self.effect = str(target.get("effect", ""))
         self.policy_id = f"um_{goal_id}"
         self.um = UtilityModel(self.policy_id, goal_id, seed=seed)
         self.cfg = cfg
         self.rng = random.Random(seed)
         self.n_candidates = 25
         self.max_step = 0.15
+        self.max_ik = 6  # IK attempts per tick
         self.steps = 0
         self._stored_at = 0
         self.last_u = 0.0
@@ -88,9 +92,16 @@ class UtilityLearner:
         self.um.train(steps=10)
         # candidates: around the object (at its mid height and above it) and around the tool
         cands = []
+        table = mid[2] - 0.5 * o.size[2]
         for _ in range(self.n_candidates):
             r = self.rng.random()
-            if r < 0.5:
+            if self.effect == "push" and r < 0.6:
+                # along a line through the object, low over the table: behind it, at it, beyond it
+                th = self.rng.uniform(-np.pi, np.pi)
+                u = np.array([np.cos(th), np.sin(th), 0.0])
+                t = mid + u * self.rng.uniform(-0.10, 0.06)
+                t[2] = table + self.rng.uniform(0.008, 0.02)
+            elif r < 0.6:
                 t = mid + np.array([self.rng.uniform(-0.06, 0.06), self.rng.uniform(-0.06, 0.06),
                                     self.rng.uniform(0.0, 0.08)])
             else:
@@ -99,7 +110,7 @@ class UtilityLearner:
             n = float(np.linalg.norm(step))
             if n > self.max_step:
                 t = obs.tool + step / n * self.max_step
-            t[2] = max(t[2], mid[2] - 0.5 * o.size[2] + 0.012)
+            t[2] = max(t[2], table + 0.008)
             cands.append(t)
         # the gradient step: move so that distance and speed change along +dU
         g = self.um.gradient(d, obs.tool_speed)
@@ -111,13 +122,14 @@ class UtilityLearner:
         order = [self.um.choose(preds, explore)]
         order += [int(i) for i in np.argsort(-self.um.value(np.array([p[0] for p in preds]),
                                                             np.array([p[1] for p in preds])))]
-        for k in order:
+        for k in order[: self.max_ik]:  # bounded: a failing IK costs tens of ms
             try:
                 res = self.kin.ik(cands[k], 0.0, seed=obs.q)
             except IKError:
                 continue
             self.last_u = float(self.um.value(*preds[k])[0])
-            act = Action(arm=res.q, speed=0.5, tool_target=cands[k])
+            act = Action(arm=res.q, speed=0.5, tool_target=cands[k],
+                         gripper="close" if self.effect == "push" and not obs.holding else None)
             return StepResult(act, "learn", "running",
                               f"U={self.last_u:.2f} samples={len(self.um.samples)} reached={self.um.reached}")
         return StepResult(Action(arm=obs.q.copy()), "learn", "running", "no reachable candidate")

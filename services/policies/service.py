@@ -4,7 +4,8 @@ Loop: wait for ``clock`` k -> observe (joints, Percept(k), MotivationState(k)) -
 executive's step -> commands, ``policies/status`` and ``policies/world_model`` stamped k
 -> ``clock/ack/policies`` k. The ack is sent for every tick, also when the step failed
 or there was nothing to do. A clock that goes back (the robot side was reset or
-restarted) starts a new episode: the running policy is dropped, learned models are kept.
+restarted) starts a new episode: the running policy is dropped, learned models are kept;
+the same tick again (the robot side republishes a tick whose ack is late) is only re-acked.
 """
 
 from __future__ import annotations
@@ -43,7 +44,10 @@ class PoliciesService(Service[Config]):
             tick = self.io.next_tick(cfg.clock_timeout)
             if tick is None:
                 continue
-            if tick <= self.last_tick:
+            if tick == self.last_tick:  # the robot side said it again (our ack was late): re-ack
+                self.io.ack(tick)
+                continue
+            if tick < self.last_tick:
                 self.log.info("clock went back %d -> %d: new episode", self.last_tick, tick)
                 self.executive.reset_episode()
             try:

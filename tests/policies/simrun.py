@@ -62,6 +62,9 @@ class SimRunner:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             t = self.io.next_tick(1.0)
+            if t is not None and t == self.tick:  # republished (our ack was late): ack again
+                self.io.ack(t)
+                continue
             if t is not None:
                 self.tick = t
                 return t

@@ -188,3 +188,32 @@ def test_preemption_sets_the_piece_down_before_switching(operational):
     assert not ep2.truth.holding
     g = [o for o in ep2.truth.objects if o.cls == "green_brick"]
     assert g and all(o.position[2] < -0.14 for o in g)
+
+
+def test_service_acks_every_tick_and_feeds_the_watchdog(tmp_path):
+    """The policies process in lockstep with the sim: one ack and one arm command per tick,
+    also with nothing to do (no LTM, no motivation) and with a goal it cannot serve."""
+    with running_stack(tmp_path / "svc") as st:
+        st.start_service("sim_baxter", "--set", "scenario=bootstrap", "--set", "watchdog_timeout=3.0")
+        with st.bus("observer") as bus:
+            acks = bus.inbox(K.CLOCK_ACK, 10000, service="policies")
+            cmds = bus.inbox(K.CMD_JOINTS, 10000, limb="right")
+            status = bus.inbox(K.POLICIES_STATUS, 10000)
+            events = bus.inbox(K.SIM_EVENTS, 10000)
+            clock = bus.latest(K.CLOCK)
+            st.start_service("policies", "--set", "ltm=false", "--set", "goal=G7")
+            st.wait_alive(["sim_baxter", "policies"], 60)
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline and (clock.get() is None or clock.get().tick < 12):
+                clock.wait(2.0, after_seq=clock.seq)
+            last = clock.get().tick
+            assert last >= 12, st.procs["policies"].log()[-2000:]
+            acked = sorted({a.msg.tick for a in acks.drain()})
+            ticks_cmd = {c.msg.tick for c in cmds.drain()}
+            sts = [s.msg for s in status.drain()]
+            kinds = [e.msg.kind for e in events.drain()]
+        assert set(range(acked[0], last)) <= set(acked)  # every tick acknowledged, in order
+        assert set(range(acked[0], last)) <= ticks_cmd  # an arm command every tick
+        assert "watchdog" not in kinds
+        assert sts and all(s.result == "failure" and "G7 unknown in LTM" in s.reason for s in sts)
+        assert st.stop("policies") == 0
