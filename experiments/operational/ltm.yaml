@@ -93,7 +93,7 @@ goals:
     contexts:
       - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
       # an assembled piece to pick up: outside the storage area, or a stored one for an operator
-      - expr: "gripper_free > 0.5 and (assembled > 0.5 or (human_present > 0.5 and pieces_in_storage > 0.5))"
+      - expr: "gripper_free > 0.5 and (assembled > 0.5 or ((verifier_present > 0.5 or collector_present > 0.5) and pieces_in_storage > 0.5))"
         reason: "no assembled piece to pick up"
 
 policies:  # Table 2, plus the cognitive side's exploration and utility-model following
