@@ -122,7 +122,8 @@ def count_summary(data: dict[str, Any]) -> dict[str, Any]:
     lights = [t["light"] for t in ticks if t["light"] == t["light"]]
     dark = sum(1 for x in lights if x < 0.3) / len(lights) if lights else 0.0
     return {
-        "assembled": len(_achieved(data, "G7")),
+        # pieces ever assembled (truth counts pieces wherever they are; pieces are never undone)
+        "assembled": max((int(t["assembled"]) for t in ticks), default=0),
         "verified": int(last.get("verified", 0)),
         "in_basket": int(last.get("in_basket", 0)),
         "dark_fraction": round(dark, 3),
