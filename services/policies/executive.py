@@ -36,7 +36,8 @@ Preemption rule (when the selected goal changes while a policy runs):
   fresh grasp) finishes that phase first (at most ``cfg.atomic_ticks`` ticks);
 - a held piece is never dropped in mid-air: if the gripper holds something and the new
   policy does not use a held piece (put_object_in, show_object), the executive first
-  sets it down on the table below (``set_down``), then switches;
+  sets it down on the table below (``set_down``), then switches; the same when a policy
+  that needs a free gripper (grasp, push, press) is to start while something is held;
 - the interrupted policy is reported ``aborted`` with the reason; it is not recorded as
   a failure in the LTM contexts.
 
@@ -66,6 +67,7 @@ from services.policies.world_model import WorldModel, action_vector
 log = logging.getLogger("policies.executive")
 
 USES_HELD = ("put_object_in", "show_object", "set_down")
+NEEDS_FREE = ("grasp_object", "push_object", "press_object")  # skills that start with a free gripper
 AREAS = ("storage_area", "assembly_area", "basket")
 
 
@@ -416,6 +418,11 @@ class Executive:
                                     PolicyStatus(tick=obs.tick, policy="", goal_id=goal_id, phase="",
                                                  result="idle", reason="goal already achieved"))
             cur, err = self._start(goal_id, obs)
+            if cur is not None and obs.holding and cur.kind in NEEDS_FREE:
+                # a piece is still held (the last policy ended holding it): set it down first
+                sd = SKILLS["set_down"](self.kin, self.cfg.skills, {
+                    "table_z": self.cfg.table_z, "held_height": float(self.held.get("size", [0, 0, 0.05])[2])})
+                cur = Running(goal_id, "set_down", "set_down", sd, cur.context, obs.tick, then=goal_id)
             self.current = cur
             if err is not None:
                 self.stats["failures"] += 1

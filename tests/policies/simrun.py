@@ -96,8 +96,9 @@ class SimRunner:
         # one more tick so the truth reflects the final commands
         tick = self.next_tick()
         obs = self.io.observe(tick)
-        out = self.ex.step(obs, "")
+        out = self.ex.step(obs, goal if start is None else "")
         self.io.send(out, tick)
+        statuses += out.statuses
         truth = self.wait_truth(tick)
         self.io.ack(tick)
         return Episode(result, reason, n, time.monotonic() - t0, statuses, truth, steps)

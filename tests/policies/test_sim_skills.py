@@ -163,7 +163,8 @@ def test_executive_serves_ltm_goal_and_records_context(operational):
     before = sum(c.successes for c in r.ex.knowledge.contexts_for("G8"))
     ep = r.run(30, goal="G8", until=lambda obs, out: any(s.result == "success" for s in out.statuses))
     assert ep.result == "until", [(s.policy, s.phase, s.result, s.reason) for s in ep.statuses][-6:]
-    assert {s.policy for s in ep.statuses} == {"grasp_object"}
+    first = next(i for i, s in enumerate(ep.statuses) if s.result == "success")
+    assert {s.policy for s in ep.statuses[: first + 1]} == {"grasp_object"}
     assert ep.truth.holding.get("right", "").startswith("green_brick")
     assert sum(c.successes for c in r.ex.knowledge.contexts_for("G8")) == before + 1
     assert r.ex.knowledge.flush(10)
@@ -178,12 +179,17 @@ def test_preemption_sets_the_piece_down_before_switching(operational):
     assert ep.result == "until"
     ep2 = r.run(30, goal="G4", until=lambda obs, out: any(
         s.policy == "press_object" and s.result in ("success", "failure") for s in out.statuses))
-    seq = [(s.policy, s.result) for s in ep2.statuses]
-    assert seq[0] == ("grasp_object", "aborted"), seq[:3]
-    assert ("set_down", "success") in seq, seq
+    seq = [(s.policy, s.result) for s in ep.statuses + ep2.statuses]
+    # the grasp ends (its lift is atomic) or is aborted; then set_down, then the press
+    assert ("grasp_object", "success") in seq or ("grasp_object", "aborted") in seq, seq
     i_sd = seq.index(("set_down", "success"))
-    assert all(p == "set_down" for p, _ in seq[1:i_sd]), seq[:i_sd + 1]
-    assert seq[-1] == ("press_object", "success"), seq[-3:]
+    i_press = next(i for i, (p, _) in enumerate(seq) if p == "press_object")
+    assert i_sd < i_press, seq
+    assert all(p != "press_object" for p, _ in seq[:i_sd]), seq
+    assert ("press_object", "success") in seq[i_press:], seq[-3:]
+    # the release happened low over the table, not from the lift height
+    sd = [s for s in ep2.statuses if s.policy == "set_down"]
+    assert any(s.phase == "release" for s in sd), [(s.phase, s.result) for s in sd]
     # the brick was put down, not dropped: it rests on the table
     assert not ep2.truth.holding
     g = [o for o in ep2.truth.objects if o.cls == "green_brick"]
