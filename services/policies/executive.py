@@ -120,6 +120,7 @@ class Running:
     achieved: bool = False
     atomic_waited: int = 0
     then: str | None = None  # goal to switch to after a set_down
+    sub_policy: str = ""  # exploration: the random policy being tried
 
 
 @dataclass
@@ -434,7 +435,7 @@ class Executive:
 
         # --- run ---
         if cur.kind == "explore":
-            res = self.explorer.step(obs)
+            res = self._explore(obs, cur)
         elif cur.kind == "utility_model":
             res = self.learners[cur.goal].step(obs, cur.goal in achieved, wm)
         else:
@@ -448,6 +449,45 @@ class Executive:
                 res.action = self.safe_action(obs) if not obs.holding else res.action
         statuses.append(self._status(obs, cur, res))
         return self._finish(obs, TickOutput(res.action, statuses, wm), None)
+
+    def _explore(self, obs: Observation, cur: Running) -> StepResult:
+        """Novelty exploration; now and then (``policy_prob``) a random Table 2 policy instead."""
+        if cur.skill is None and self.knowledge is not None and self.explorer.rng.random() < self.cfg.explore.policy_prob:
+            choice = self._random_policy(obs)
+            if choice is not None:
+                cur.skill = SKILLS[choice[1]](self.kin, self.cfg.skills, choice[2])
+                cur.sub_policy = choice[0]
+        if cur.skill is not None:
+            res = cur.skill.step(obs)
+            res.phase = f"{cur.sub_policy}/{res.phase}"
+            if res.result != "running":
+                res = StepResult(res.action, res.phase, "running", f"random policy {cur.sub_policy}: "
+                                 f"{res.result} {res.reason}")
+                cur.skill = None
+            return res
+        return self.explorer.step(obs)
+
+    def _random_policy(self, obs: Observation) -> tuple[str, str, dict[str, Any]] | None:
+        """A random LTM policy whose skill is a Table 2 skill, with a random perceived object."""
+        rng = self.explorer.rng
+        pols = [p for p in self.knowledge.policies.values() if p.skill in SKILLS and p.skill not in ("set_down", "safe_pose")]
+        rng.shuffle(pols)
+        things = [o for o in obs.objects() if o.cls not in AREAS]
+        areas = [o.cls for o in obs.objects() if o.cls in AREAS]
+        for p in pols:
+            params = dict(p.params)
+            if p.skill == "ask_nicely":
+                return p.id, p.skill, params
+            if p.skill in ("grasp_object", "push_object", "press_object", "show_object") and things and not obs.holding:
+                o = rng.choice(things)
+                params.update(object=o.cls, track_id=o.track_id)
+                if p.skill == "show_object" and not (obs.percept and obs.percept.humans):
+                    continue
+                return p.id, p.skill, params
+            if p.skill == "put_object_in" and obs.holding and areas:
+                params["place"] = rng.choice(areas)
+                return p.id, p.skill, params
+        return None
 
     def _finish(self, obs: Observation, out: TickOutput, idle: PolicyStatus | None) -> TickOutput:
         if idle is not None:

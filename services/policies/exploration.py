@@ -8,7 +8,9 @@ motion, and the percept variables that follow from it (distance and bearing to t
 object in focus). Candidates are scored by the ``motivation/novelty`` queryable (the
 motivation service's trajectory buffer); if the query fails or times out, by a local
 buffer of the last M states with the paper's formula (n = 0.5). The most novel
-reachable candidate is executed. Every executed step is kept in ``trajectory``.
+reachable candidate is executed. Every executed step is kept in ``trajectory``. With
+probability ``policy_prob`` per tick the executive tries a random Table 2 policy of the LTM
+instead (on a random perceived object; ask_nicely needs none), then goes on exploring.
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ class ExploreConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     exponent: float = 0.5  # n
     query_timeout: float = 0.3  # s
     speed: float = 0.5
+    policy_prob: float = 0.05  # per exploring tick: try a random Table 2 policy of the LTM instead
     max_ik: int = 6  # IK attempts per tick (most novel first)
     trajectory: int = 2000  # executed steps kept
     seed: int = 0
