@@ -12,6 +12,7 @@ import json
 import shutil
 import time
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -98,6 +99,7 @@ def run_experiment(
     service_sets: dict[str, list[str]] | None = None,
     progress: bool = True,
     steps: int | None = None,
+    before_stop: Callable[[Path], None] | None = None,
 ) -> RunResult:
     """Start the stack, observe ``steps`` ticks, stop it; save configs and the timeline."""
     seed = exp.seed if seed is None else seed
@@ -135,6 +137,8 @@ def run_experiment(
             time.sleep(0.5)  # the last tick's state and events
             done = last_tick + 1
             timeline = obs.snapshot()
+        if before_stop is not None:
+            before_stop(run_dir)
     finally:
         stop_stack(run_dir)
     wall = time.monotonic() - t0
