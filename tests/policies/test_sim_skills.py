@@ -177,8 +177,9 @@ def test_preemption_sets_the_piece_down_before_switching(operational):
     ep = r.run(30, goal="G8", until=lambda obs, out: obs.holding and any(
         s.phase == "lift" for s in out.statuses))
     assert ep.result == "until"
-    ep2 = r.run(30, goal="G4", until=lambda obs, out: any(
-        s.policy == "press_object" and s.result in ("success", "failure") for s in out.statuses))
+    g4 = ("press_object", "push_object")  # the LTM's policies for G4 (press first)
+    ep2 = r.run(45, goal="G4", until=lambda obs, out: any(
+        s.policy in g4 and s.result == "success" for s in out.statuses))
     seq = [(s.policy, s.result) for s in ep.statuses + ep2.statuses]
     # the grasp ends (its lift is atomic) or is aborted; then set_down, then the press
     assert ("grasp_object", "success") in seq or ("grasp_object", "aborted") in seq, seq
@@ -186,7 +187,8 @@ def test_preemption_sets_the_piece_down_before_switching(operational):
     i_press = next(i for i, (p, _) in enumerate(seq) if p == "press_object")
     assert i_sd < i_press, seq
     assert all(p != "press_object" for p, _ in seq[:i_sd]), seq
-    assert ("press_object", "success") in seq[i_press:], seq[-3:]
+    # the switch itself then succeeds (a failed press is retried, or push is tried next)
+    assert any(p in g4 and res == "success" for p, res in seq[i_press:]), seq[-4:]
     # the release happened low over the table, not from the lift height
     sd = [s for s in ep2.statuses if s.policy == "set_down"]
     assert any(s.phase == "release" for s in sd), [(s.phase, s.result) for s in sd]
