@@ -61,7 +61,7 @@ goals:
     predicate: "delta(pieces_in_storage) > 0.5"
     target: {object: assembled_piece, place: storage_area}
     contexts:
-      - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+      - {expr: "brick_to_assemble > 0.5 or holding > 0.5 or assembled > 0.5", reason: "no brick on the table and the gripper is empty"}
       # reachability (choice): the piece is stored from the gripper (put) or pushed from the table
       - {expr: "assembled_in_gripper > 0.5 or assembled > 0.5", reason: "no assembled piece outside the storage area"}
   - id: G8
@@ -69,8 +69,8 @@ goals:
     predicate: "piece_in_gripper > 0.5"
     target: {object: brick}
     contexts:
-      - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
-      - {expr: "gripper_free > 0.5 and bricks_on_table > 0.5", reason: "the gripper is not free or no loose brick is on the table"}
+      - {expr: "brick_to_assemble > 0.5 or holding > 0.5 or assembled > 0.5", reason: "no brick on the table and the gripper is empty"}
+      - {expr: "gripper_free > 0.5 and brick_to_assemble > 0.5", reason: "the gripper is not free or no brick for the next step is on the table"}
   - id: G9
     name: piece_in_assembly_area
     # choice: reached by each brick put there: the green one (it appears in the area), then the
@@ -78,20 +78,20 @@ goals:
     predicate: "delta(piece_in_assembly_area) > 0.5 or delta(assembled) > 0.5"
     target: {object: brick, place: assembly_area}
     contexts:
-      - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+      - {expr: "brick_to_assemble > 0.5 or holding > 0.5 or assembled > 0.5", reason: "no brick on the table and the gripper is empty"}
       - {expr: "piece_in_gripper > 0.5", reason: "no brick in the gripper"}
   - id: G10
     name: gripper_is_free
     predicate: "gripper_free > 0.5"
     contexts:
-      - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+      - {expr: "brick_to_assemble > 0.5 or holding > 0.5 or assembled > 0.5", reason: "no brick on the table and the gripper is empty"}
       - {expr: "holding > 0.5", reason: "the gripper holds nothing"}
   - id: G11
     name: assembled_piece_in_gripper
     predicate: "assembled_in_gripper > 0.5"
     target: {object: assembled_piece}
     contexts:
-      - {expr: "bricks_on_table > 0.5 or holding > 0.5", reason: "no brick on the table and the gripper is empty"}
+      - {expr: "brick_to_assemble > 0.5 or holding > 0.5 or assembled > 0.5", reason: "no brick on the table and the gripper is empty"}
       # an assembled piece to pick up: outside the storage area, or a stored one for an operator
       - expr: "gripper_free > 0.5 and (assembled > 0.5 or ((verifier_present > 0.5 or collector_present > 0.5) and pieces_in_storage > 0.5))"
         reason: "no assembled piece to pick up"

@@ -176,4 +176,10 @@ def counts(objs: list[SceneObject], holding: bool, held_cls: str) -> dict[str, f
         "button_present": float(any(o.cls == "button" for o in objs)),
     }
     s["in_storage"] = float(s["pieces_in_storage"] > 0)
+    # the brick the next assembly step needs lies free on the table: an orange one when a
+    # green one waits in the assembly area, else a green one (bricks inside an area don't count)
+    free = {o.cls for o in bricks if o.inside not in ("storage_area", "basket", "assembly_area")}
+    s["brick_to_assemble"] = float(
+        ("orange_brick" if s["piece_in_assembly_area"] else "green_brick") in free
+    )
     return s

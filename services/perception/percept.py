@@ -55,7 +55,7 @@ SCALARS = (
     "assembled_in_gripper", "assembled", "in_storage", "pieces_in_storage",
     "piece_in_assembly_area", "pieces_in_basket", "basket_present", "bricks_on_table",
     "button_present", "gripper_speed", "focus_distance", "focus_angle", "range",
-    "object_between_pads", "gripper_towards_human",
+    "object_between_pads", "gripper_towards_human", "brick_to_assemble",
 )
 
 

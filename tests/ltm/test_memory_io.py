@@ -67,7 +67,7 @@ def test_seed_gives_fig8(tmp_path: Path) -> None:
         exprs = " ".join(c.expr for c in g[gid].contexts)
         assert "human_present" in exprs and "verifier_present" in exprs and "collector_present" in exprs
     for gid in ("G7", "G8", "G9", "G10", "G11"):
-        assert any("bricks_on_table" in c.expr and "holding" in c.expr for c in g[gid].contexts)
+        assert any("brick_to_assemble" in c.expr and "holding" in c.expr for c in g[gid].contexts)
     # initial contexts: which policy reaches which goal
     _, ctx = s.contexts()
     pairs = {(c.goal, c.policy) for c in ctx}

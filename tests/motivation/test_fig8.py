@@ -61,7 +61,7 @@ def test_operators_are_told_apart_by_context():
 def test_no_bricks_and_empty_gripper_leaves_the_task_without_goals_and_novelty_leads():
     r = Runner(motivation())
     r.steps(3)
-    s = r.steps(3, bricks_on_table=0.0)[-1].state
+    s = r.steps(3, bricks_on_table=0.0, brick_to_assemble=0.0)[-1].state
     g = by_id(s)
     for gid in ("G7", "G8", "G9", "G11"):
         assert not g[gid].available
@@ -74,10 +74,10 @@ def test_no_bricks_and_empty_gripper_leaves_the_task_without_goals_and_novelty_l
 def test_learning_asking_a_human_becomes_a_sub_goal_of_piece_in_gripper():
     r = Runner(motivation())
     r.steps(3)
-    r.steps(4, bricks_on_table=0.0)  # bricks run out: novelty explores
+    r.steps(4, bricks_on_table=0.0, brick_to_assemble=0.0)  # bricks run out: novelty explores
     arrive = r.step(human_present=1.0)  # ask_nicely brought an operator (G3 reached)
     assert any(e.kind == "goal_achieved" and e.goal_id == "G3" for e in arrive.events)
-    refill = r.step(bricks_on_table=4.0)  # the operator puts new bricks on the table
+    refill = r.step(bricks_on_table=4.0, brick_to_assemble=1.0)  # the operator puts new bricks on the table
     learned = [e for e in arrive.events + refill.events if e.kind == "edge_learned"]
     assert any(e.detail["src"] == "G8" and e.detail["dst"] == "G3" for e in learned), learned
     assert not any(e.detail["src"] in ("G7", "G9", "G11") for e in learned)  # only the deepest
@@ -87,7 +87,7 @@ def test_learning_asking_a_human_becomes_a_sub_goal_of_piece_in_gripper():
     assert any(getattr(op, "edge", None) is not None and op.edge.src == "G8" for op in writes)
     # the same situation again: now G3 is reachable for the task drive and beats novelty
     r.step(human_present=0.0)
-    s = r.steps(3, bricks_on_table=0.0)[-1].state
+    s = r.steps(3, bricks_on_table=0.0, brick_to_assemble=0.0)[-1].state
     g = by_id(s)
     assert g["G3"].drive == "task"
     assert g["G3"].activation == pytest.approx(0.85 * 0.95**4)

@@ -27,6 +27,7 @@ def scripted_percepts(n: int = 60) -> list[Percept]:
         sc["human_present"] = sc["verifier_present"] = 1.0 if 15 <= t < 25 else 0.0
         sc["thumbs_up"] = 1.0 if t == 24 else 0.0
         sc["bricks_on_table"] = 0.0 if 40 <= t < 50 else 4.0
+        sc["brick_to_assemble"] = 0.0 if 40 <= t < 50 else 1.0
         sc["pieces_in_storage"] = float(t // 12)
         held = 18 <= t < 22 or 52 <= t < 56  # an assembled piece in the gripper
         sc["holding"] = sc["assembled_in_gripper"] = 1.0 if held else 0.0
@@ -173,8 +174,8 @@ def test_learned_sub_goal_is_written_to_ltm_and_survives_a_restart(stack, tmp_pa
         return col
 
     with stack.bus("test") as bus:
-        frames = [{}] * 3 + [{"bricks_on_table": 0.0}] * 4 + [{"human_present": 1.0},
-                                                                {"bricks_on_table": 4.0}]
+        frames = [{}] * 3 + [{"bricks_on_table": 0.0, "brick_to_assemble": 0.0}] * 4 + [{"human_present": 1.0},
+                                                                {"bricks_on_table": 4.0, "brick_to_assemble": 1.0}]
         col = run(bus, frames)
         learned = [e for e in col.events if e.kind == "edge_learned"]
         assert any(e.detail.get("src") == "G8" and e.detail.get("dst") == "G3" for e in learned)
@@ -191,7 +192,7 @@ def test_learned_sub_goal_is_written_to_ltm_and_survives_a_restart(stack, tmp_pa
         assert stack.stop("motivation") == 0
         # a new process reads the graph from the LTM: the edge is there from the first step
         start_motivation(stack, "graph=ltm")
-        col = run(bus, [{}] * 2 + [{"bricks_on_table": 0.0}] * 4)
+        col = run(bus, [{}] * 2 + [{"bricks_on_table": 0.0, "brick_to_assemble": 0.0}] * 4)
         last = col.states[-1]
         assert last.selected_goal == "G3" and last.selected_drive == "task", last.reason
         # a change made in LTM by another writer reaches the running motivation
