@@ -25,6 +25,10 @@ class MotivationConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True)
     # (0.6), so asking a human wins when the bricks run out again (4.3.4)
     decay: float = 0.95
     min_activation: float = 1e-6  # goals at or below this are never selected
+    # activation: the most activated available goal over all drives (sub-goals decay per
+    # edge); drive_first: the strongest drive with an available goal takes control, then its
+    # most activated available goal ("the drive with the highest c_j * D_j takes control")
+    selection: Literal["activation", "drive_first"] = "activation"
     min_evidence: int = 1  # learned edges with less evidence do not propagate
     seed: int = 0  # seeds the novelty candidates' RNG
     max_reported_goals: int = 256  # goals listed in motivation/state (most activated first)

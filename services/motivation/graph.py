@@ -279,7 +279,11 @@ class DriveGoalGraph:
         decay: float = 0.95,
         min_activation: float = 1e-6,
         min_evidence: int = 1,
+        selection: str = "activation",
     ) -> None:
+        if selection not in ("activation", "drive_first"):
+            raise GraphError(f"selection must be activation or drive_first, got {selection!r}")
+        self.selection = selection
         if not 0.0 < decay < 1.0:
             raise GraphError(f"decay must be in (0, 1), got {decay}")
         self.drive_names = list(drives)
@@ -619,6 +623,8 @@ class DriveGoalGraph:
         return np.lexsort((np.arange(len(act)), self._origin_rank, -act))
 
     def select(self, view: StepView, weighted: Mapping[str, float]) -> Selection:
+        if self.selection == "drive_first":
+            return self._select_drive_first(view, weighted)
         act = view.act
         live = act > self.min_activation
         order = view.ranking()
@@ -648,6 +654,40 @@ class DriveGoalGraph:
             why += f"; strongest drive {strongest[0]} ({strongest[1]:.4g})"
         if skipped:
             why += "; unavailable: " + "; ".join(f"{k.id} ({k.reason})" for k in skipped[:4])
+        return Selection("", "", 0.0, why, [])
+
+    def _select_drive_first(self, view: StepView, weighted: Mapping[str, float]) -> Selection:
+        """The strongest drive that has an available goal takes control; among its goals the
+        one it activates most (ties as in ``ranking``). A drive without an available goal
+        passes control to the next one (4.3.4: the task drive without bricks -> novelty)."""
+        at = self._at
+        avail = view.available
+        passed: list[str] = []
+        order = sorted(
+            (d for d in self.drive_names if float(weighted.get(d, 0.0)) > self.min_activation),
+            key=lambda d: (-float(weighted.get(d, 0.0)), d),
+        )
+        for d in order:
+            col = at[:, self.drive_index[d]]
+            live = (col > self.min_activation) & avail
+            if not live.any():
+                passed.append(d)
+                continue
+            cand = np.lexsort((np.arange(len(col)), self._origin_rank, -col))
+            gi = int(next(i for i in cand if live[i]))
+            gid = self.ids[gi]
+            path = self.path_of(gid, d)
+            why = (
+                f"{gid} ({self.goals[gid].goal.name}): drive {d} ({float(weighted[d]):.4g}) takes"
+                f" control; its most activated available goal ({float(col[gi]):.4g})"
+                f" via {' > '.join(path)}"
+            )
+            if passed:
+                why += "; stronger drives without an available goal: " + ", ".join(passed)
+            return Selection(gid, d, float(col[gi]), why, path)
+        why = "no drive has an available goal"
+        if passed:
+            why += f"; strongest drive {passed[0]} ({float(weighted[passed[0]]):.4g})"
         return Selection("", "", 0.0, why, [])
 
     def path_of(self, gid: str, drive: str) -> list[str]:

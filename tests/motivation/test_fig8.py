@@ -308,3 +308,28 @@ def test_a_flickering_context_or_an_older_achievement_teaches_nothing():
     # blocked long enough, but G8 was reached before the button went away: no evidence
     out = r.steps(5, button_present=0.0) + r.steps(2, button_present=1.0)
     assert not [e for res in out for e in res.events if e.kind == "edge_learned"]
+
+
+def test_drive_first_selection_keeps_the_strongest_drive_in_control():
+    """selection: drive_first. With c_task > c_energy the task keeps control in the dark while
+    its chain has an available goal (the Fig. 9 cases c, d, f); with the activation rule the
+    energy goal G4 outranks the task's decayed sub-goal G8."""
+    dark = {"light": 0.0}
+    coeffs = {"task": 1.0, "energy": 0.95, "human": 0.85}
+    first = Runner(motivation(selection="drive_first", coefficients=coeffs))
+    first.steps(2)
+    s = first.step(**dark).state
+    assert s.selected_drive == "task" and s.selected_goal == "G8"
+    assert "takes control" in s.reason
+    by_act = Runner(motivation(coefficients=coeffs))
+    by_act.steps(2)
+    assert by_act.step(**dark).state.selected_goal == "G4"
+    # a drive without an available goal passes control on (4.3.4): no usable brick -> energy
+    s = first.step(bricks_on_table=0.0, brick_to_assemble=0.0, **dark).state
+    assert s.selected_drive == "energy" and s.selected_goal == "G4"
+    assert "stronger drives without an available goal: task" in s.reason
+
+
+def test_selection_rule_is_validated():
+    with pytest.raises(msgspec.ValidationError):
+        motivation(selection="loudest")
