@@ -6,14 +6,12 @@ loads), so the bridge rejects exactly what the simulator rejects.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+from motive.joint_commands import CommandRejected, check_joint_command
 
 ARM_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 
-
-class CommandRejected(ValueError):
-    """A command that cannot be sent to the robot; the message says why."""
 
 
 @dataclass(frozen=True)
@@ -46,24 +44,6 @@ ALL_JOINTS: list[str] = LIMB_JOINTS["head"] + LIMB_JOINTS["right"] + LIMB_JOINTS
 
 def validate(limb: str, mode: str, names: list[str], values: list[float], speed: float) -> None:
     """Raise CommandRejected naming what is wrong with a joint command (as the simulator does)."""
-    if limb not in LIMB_JOINTS:
-        raise CommandRejected(f"unknown limb {limb!r}")
-    if len(names) != len(values):
-        raise CommandRejected(f"{len(names)} names but {len(values)} values")
-    if not names:
-        raise CommandRejected("no joints named")
-    if not (math.isfinite(speed) and 0 < speed <= 1):
-        raise CommandRejected(f"speed {speed} not in (0, 1]")
-    if limb == "head" and mode != "position":
+    if limb == "head" and mode != "position" and limb in LIMB_JOINTS:
         raise CommandRejected("the head takes position commands only (HeadPanCommand)")
-    allowed = LIMB_JOINTS[limb]
-    for n, v in zip(names, values, strict=True):
-        if n not in allowed:
-            raise CommandRejected(f"unknown joint {n!r} for limb {limb} (joints: {', '.join(allowed)})")
-        if not math.isfinite(v):
-            raise CommandRejected(f"joint {n}: value {v} is not finite")
-        j = LIMITS[n]
-        if mode == "position" and not (j.lower - 1e-6 <= v <= j.upper + 1e-6):
-            raise CommandRejected(f"joint {n}: {v:.4f} rad outside limits [{j.lower:.4f}, {j.upper:.4f}]")
-        if mode == "velocity" and abs(v) > j.velocity + 1e-6:
-            raise CommandRejected(f"joint {n}: {v:.4f} rad/s beyond velocity limit {j.velocity:.4f}")
+    check_joint_command(limb, mode, names, values, speed, LIMB_JOINTS, LIMITS)

@@ -9,12 +9,12 @@ tracks the setpoint. Holding (the safe state) sets every target to the current p
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import pybullet as p
 
+from motive.joint_commands import check_joint_command
 from services.sim_baxter.assets import FINGER_SLOT_SHIFT, baxter_urdf
 
 LIMBS = ("right", "left", "head")
@@ -37,9 +37,6 @@ FINGER_CLOSED = 0.01075 - FINGER_SLOT_SHIFT
 PAD_START = 0.02 + 0.0083  # m along the approach axis from the gripper base to the pads
 PAD_END = 0.136  # m: the end of the finger tips
 
-
-class CommandRejected(ValueError):
-    """A joint command that cannot be applied; the message says why."""
 
 
 @dataclass
@@ -106,25 +103,7 @@ class Robot:
     # --- commands ------------------------------------------------------------
     def validate(self, limb: str, mode: str, names: list[str], values: list[float], speed: float) -> None:
         """Raise CommandRejected naming what is wrong with a joint command."""
-        if limb not in self.limb_joints:
-            raise CommandRejected(f"unknown limb {limb!r}")
-        if len(names) != len(values):
-            raise CommandRejected(f"{len(names)} names but {len(values)} values")
-        if not names:
-            raise CommandRejected("no joints named")
-        if not (math.isfinite(speed) and 0 < speed <= 1):
-            raise CommandRejected(f"speed {speed} not in (0, 1]")
-        allowed = self.limb_joints[limb]
-        for n, v in zip(names, values, strict=True):
-            if n not in allowed:
-                raise CommandRejected(f"unknown joint {n!r} for limb {limb} (joints: {', '.join(allowed)})")
-            if not math.isfinite(v):
-                raise CommandRejected(f"joint {n}: value {v} is not finite")
-            j = self.joints[n]
-            if mode == "position" and not (j.lower - 1e-6 <= v <= j.upper + 1e-6):
-                raise CommandRejected(f"joint {n}: {v:.4f} rad outside limits [{j.lower:.4f}, {j.upper:.4f}]")
-            if mode == "velocity" and abs(v) > j.velocity + 1e-6:
-                raise CommandRejected(f"joint {n}: {v:.4f} rad/s beyond velocity limit {j.velocity:.4f}")
+        check_joint_command(limb, mode, names, values, speed, self.limb_joints, self.joints)
 
     def command(self, limb: str, mode: str, names: list[str], values: list[float], speed: float) -> None:
         self.validate(limb, mode, names, values, speed)

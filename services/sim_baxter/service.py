@@ -16,10 +16,10 @@ import time
 from motive import keys as K
 from motive.bus import QueryRejected
 from motive.clock import AckCollector
+from motive.joint_commands import CommandRejected
 from motive.messages import Clock, SimResetReply
 from motive.service import Service
 from services.sim_baxter.config import SimConfig
-from services.sim_baxter.robot import CommandRejected
 from services.sim_baxter.scenario import ScenarioError, load_scenario, scenario_path
 from services.sim_baxter.sim import Sim
 

@@ -121,7 +121,7 @@ class Sim:
     # --- commands -------------------------------------------------------------
     def joint_command(self, msg: JointCommand, limb: str) -> None:
         """Apply a joint command (raises robot.CommandRejected with the reason)."""
-        from services.sim_baxter.robot import CommandRejected
+        from motive.joint_commands import CommandRejected
 
         if msg.limb != limb:
             raise CommandRejected(f"message limb {msg.limb!r} on the key of limb {limb!r}")
@@ -130,7 +130,7 @@ class Sim:
         self.watchdog_tripped = False
 
     def gripper_command(self, msg: GripperCommand, side: str) -> None:
-        from services.sim_baxter.robot import CommandRejected
+        from motive.joint_commands import CommandRejected
 
         if msg.side != side:
             raise CommandRejected(f"message side {msg.side!r} on the key of side {side!r}")
