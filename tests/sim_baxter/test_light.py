@@ -61,6 +61,9 @@ def test_light_decays_switch_restores_and_image_follows(stack, tmp_path) -> None
         dark = brightness(drv.tick) or brightness(drv.step().tick)
         move_to(drv, ik, button + [0, 0, 0.0], ticks=2, waypoints=2)
         kinds = drv.kinds()
+        if "light_on" not in kinds:  # events and the clock are different keys: no order between them
+            time.sleep(1.0)
+            kinds += drv.kinds()
         assert "light_on" in kinds, kinds
         t = drv.step()
         assert t.light_level >= 1.0 - 2 * 0.15 - 1e-6, t.light_level  # restored to 1, then decays
