@@ -109,3 +109,34 @@ class GraspObject(Skill):
                 return self.success(self.hold(obs, gripper="close"), f"holding {self.cls}")
             return self.running(self.move(obs, lift, gripper="close", fine=True))
         return self.failure(self.hold(obs), f"unknown phase {self.phase}")
+
+
+class GraspFirstSkill(Skill):
+    """A skill that needs a piece in the gripper: it runs a grasp_object sub-skill first when
+    the gripper is empty (put_object_in, show_object)."""
+
+    def __init__(self, *a, **kw) -> None:
+        super().__init__(*a, **kw)
+        self.sub: GraspObject | None = None
+
+    def start_grasp(self, cls: str) -> None:
+        """Grasp ``cls`` (and the params' ``track_id``) as phase ``grasp``; its ticks add to ours."""
+        gp = {"object": cls}
+        if "track_id" in self.params:
+            gp["track_id"] = self.params["track_id"]
+        self.sub = GraspObject(self.kin, self.cfg, gp)
+        self.timeout += self.sub.timeout
+        self.set_phase("grasp")
+
+    def step_grasp(self, obs: Observation) -> StepResult:
+        """Advance the grasp: a failure or running result to return, or the grasp's success
+        once the piece is held (``held`` set)."""
+        assert self.sub is not None
+        res = self.sub.step(obs)
+        if res.result == "failure":
+            return self.failure(res.action, f"grasp: {res.reason}")
+        if res.result == "running":
+            return StepResult(res.action, f"grasp/{res.phase}", "running", res.reason)
+        self.held = self.sub.held
+        self.sub = None
+        return res

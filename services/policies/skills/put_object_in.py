@@ -12,14 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.policies.skills.base import Skill, SkillError
-from services.policies.skills.grasp_object import GraspObject
+from services.policies.skills.base import SkillError
+from services.policies.skills.grasp_object import GraspFirstSkill
 from services.policies.types import Observation, StepResult
 
 AREAS = ("assembly_area", "storage_area", "basket")
 
 
-class PutObjectIn(Skill):
+class PutObjectIn(GraspFirstSkill):
     name = "put_object_in"
     needs_holding = True
 
@@ -28,7 +28,6 @@ class PutObjectIn(Skill):
         self.place = str(self.params.get("place", self.params.get("target", "storage_area")))
         self.held_height = float(self.params.get("held_height", 0.05))
         self.spot: np.ndarray | None = None  # xy and the top z of what we put it on
-        self.sub: GraspObject | None = None
 
     def atomic(self) -> bool:
         return self.phase == "release" or (self.sub is not None and self.sub.atomic())
@@ -72,23 +71,13 @@ class PutObjectIn(Skill):
 
     def _step(self, obs: Observation) -> StepResult:
         if self.phase == "start" and not obs.holding and self.params.get("object"):
-            gp = {"object": self.params["object"]}
-            if "track_id" in self.params:
-                gp["track_id"] = self.params["track_id"]
-            self.sub = GraspObject(self.kin, self.cfg, gp)
-            self.timeout += self.sub.timeout  # the grasp's ticks come on top of the put's
-            self.set_phase("grasp")
+            self.start_grasp(self.params["object"])
         if self.phase == "grasp":
-            assert self.sub is not None
-            res = self.sub.step(obs)
-            if res.result == "failure":
-                return self.failure(res.action, f"grasp: {res.reason}")
-            if res.result == "running":
-                return StepResult(res.action, f"grasp/{res.phase}", "running", res.reason)
-            self.held = self.sub.held
+            res = self.step_grasp(obs)
+            if res.result != "success":
+                return res
             if "held_height" not in self.params and self.held.get("size"):
                 self.held_height = float(self.held["size"][2])
-            self.sub = None
             self.set_phase("start")
             return self.running(res.action, "grasped")
         if self.phase == "start":

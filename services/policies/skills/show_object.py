@@ -14,17 +14,16 @@ import math
 
 import numpy as np
 
-from services.policies.skills.base import Skill, SkillError
-from services.policies.skills.grasp_object import GraspObject
+from services.policies.skills.base import SkillError
+from services.policies.skills.grasp_object import GraspFirstSkill
 from services.policies.types import Observation, StepResult
 
 
-class ShowObject(Skill):
+class ShowObject(GraspFirstSkill):
     name = "show_object"
 
     def __init__(self, *a, **kw) -> None:
         super().__init__(*a, **kw)
-        self.sub: GraspObject | None = None
         self.pose: np.ndarray | None = None
 
     def atomic(self) -> bool:
@@ -53,21 +52,11 @@ class ShowObject(Skill):
             else:
                 cls = self.params.get("object") or ("assembled_piece" if obs.objects("assembled_piece")
                                                     else "green_brick")
-                gp = {"object": cls}
-                if "track_id" in self.params:
-                    gp["track_id"] = self.params["track_id"]
-                self.sub = GraspObject(self.kin, self.cfg, gp)
-                self.timeout += self.sub.timeout  # the grasp's ticks come on top of the show's
-                self.set_phase("grasp")
+                self.start_grasp(cls)
         if self.phase == "grasp":
-            assert self.sub is not None
-            res = self.sub.step(obs)
-            if res.result == "failure":
-                return self.failure(res.action, f"grasp: {res.reason}")
-            if res.result == "running":
-                return StepResult(res.action, f"grasp/{res.phase}", "running", res.reason)
-            self.held = self.sub.held
-            self.sub = None
+            res = self.step_grasp(obs)
+            if res.result != "success":
+                return res
             self.set_phase("raise")
         if self.phase == "raise":
             if not obs.holding:
