@@ -30,6 +30,7 @@ from services.sim_baxter.cameras import Camera
 from services.sim_baxter.config import SimConfig
 from services.sim_baxter.grasp import Grasper
 from services.sim_baxter.light import Light
+from services.sim_baxter.sensor_noise import SensorNoise
 from services.sim_baxter.pieces import Pieces
 from services.sim_baxter.robot import Robot
 from services.sim_baxter.scenario import ObjectSpec, Scenario
@@ -53,6 +54,7 @@ class Sim:
             "head": Camera("head", cfg.head.width, cfg.head.height, cfg.head.fov_deg,
                            cfg.head.near, cfg.head.far, depth=False),
         }
+        self.noise = SensorNoise(cfg.camera_noise)  # camera sensor model on the RGB frames
         self.timing = {"physics": 0.0, "render": 0.0, "steps": 0, "frames": 0}
         self.seed = cfg.seed
         self.sim_time = 0.0  # robot time since start; keeps running across resets
@@ -271,7 +273,15 @@ class Sim:
             self.event("button_removed")
         elif kind == "bricks_run_out":
             self.bricks_exhausted = True
-            self.event("bricks_ran_out")
+            taken = 0
+            if self.sc.supply.run_out == "clear":  # the stock is used up (scenario.SupplySpec)
+                held = self.held_names()
+                keep = set(self.pieces.in_area("assembly_area", held))
+                for name in self.pieces.loose(held):
+                    if name not in keep:
+                        self.world.remove(name)
+                        taken += 1
+            self.event("bricks_ran_out", taken=float(taken))
         elif kind == "light_off":
             self.light.off()
             self.world.set_lamp(0.0)
@@ -390,6 +400,7 @@ class Sim:
         for name, cam in self.cams.items():
             t0 = time.perf_counter()
             fr = cam.render(self.cid, amb, dif)
+            fr.rgb = self.noise.apply(fr.rgb, self.seed, name, tick)
             self.timing["render"] += time.perf_counter() - t0
             self.timing["frames"] += 1
             pos, quat = cam.pose()
