@@ -6,6 +6,7 @@ Everything is written once into a cache directory (``$MOTIVE_CACHE`` or
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sysconfig
 import xml.etree.ElementTree as ET
@@ -66,7 +67,10 @@ def baxter_urdf(render: str) -> Path:
     if render not in ("fast", "full"):
         raise ValueError(f"render must be 'fast' or 'full', not {render!r}")
     root = baxter_description()
-    out = cache_dir() / f"baxter_{render}_{URDF_VERSION}.urdf"
+    # the mesh paths are absolute: key the cache by the package's location too (two checkouts
+    # with their own venvs share one cache directory)
+    where = hashlib.sha1(str(root).encode()).hexdigest()[:10]
+    out = cache_dir() / f"baxter_{render}_{URDF_VERSION}_{where}.urdf"
     src = root / "urdf" / "baxter.urdf"
     if out.exists() and out.stat().st_mtime >= src.stat().st_mtime:
         return out
