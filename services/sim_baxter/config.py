@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 import msgspec
 
@@ -13,6 +13,14 @@ class CameraConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     fov_deg: float = 45.0  # vertical field of view
     near: float = 0.05  # m
     far: float = 4.0  # m
+
+
+class SensorNoiseConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    """Camera sensor model applied to the rendered RGB frames (services/sim_baxter/sensor_noise.py)."""
+
+    enabled: bool = False  # false: the renderer's noise-free frames
+    gain: Annotated[float, msgspec.Meta(gt=0.0)] = 2.0  # DN per photoelectron at the fixed exposure/ISO (full scale 255 / gain e-)
+    read_noise: Annotated[float, msgspec.Meta(ge=0.0)] = 3.0  # electrons rms per pixel and channel
 
 
 class SimConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
@@ -33,6 +41,7 @@ class SimConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     ceiling: CameraConfig = msgspec.field(default_factory=lambda: CameraConfig(fov_deg=45.0))
     ceiling_height: float = 1.0  # m above the table top
     head: CameraConfig = msgspec.field(default_factory=lambda: CameraConfig(fov_deg=50.0))
+    camera_noise: SensorNoiseConfig = msgspec.field(default_factory=SensorNoiseConfig)  # RGB, both cameras
     range_max: float = 0.4  # m, hand range sensor
     show_min_x: float = 0.55  # m: a held piece counts as shown to the verifier ahead of this...
     show_min_height: float = 0.25  # m: ...and this high above the table top

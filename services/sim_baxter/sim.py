@@ -30,10 +30,10 @@ from services.sim_baxter.cameras import Camera
 from services.sim_baxter.config import SimConfig
 from services.sim_baxter.grasp import Grasper
 from services.sim_baxter.light import Light
-from services.sim_baxter.sensor_noise import SensorNoise
 from services.sim_baxter.pieces import Pieces
 from services.sim_baxter.robot import Robot
 from services.sim_baxter.scenario import ObjectSpec, Scenario
+from services.sim_baxter.sensor_noise import SensorNoise
 from services.sim_baxter.timeline import Timeline, draw
 from services.sim_baxter.world import TABLE_CENTER, TABLE_TOP, World
 
