@@ -28,15 +28,23 @@ def _achieved(data: dict[str, Any], goal: str, start: int = -1, end: int = 10**9
 
 
 def _edge_learned(data: dict[str, Any], parent: str, child: str) -> int | None:
-    """Tick at which the sub-goal edge child -> parent (child is a sub-goal of parent) was learned."""
+    """Tick at which the sub-goal edge parent -> child (child a sub-goal of parent) was learned.
+
+    The learner's event names the edge in its detail: ``src`` the parent, ``dst`` the sub-goal.
+    """
     for e in data["motivation_events"]:
         if e["kind"] != "edge_learned":
             continue
         d = e.get("detail", {})
-        pair = {str(d.get("subgoal", "")), str(d.get("goal", "")), str(e.get("goal_id", ""))}
-        if child in pair and parent in pair:
+        if str(d.get("src", "")) == parent and str(d.get("dst", "")) == child:
             return int(e["tick"])
     return None
+
+
+def _sim(events: list[dict[str, Any]], kind: str, start: int = -1, end: int = 10**9,
+         **match: str) -> list[dict[str, Any]]:
+    return [e for e in events if e["kind"] == kind and start <= e["tick"] < end
+            and all(e.get("detail", {}).get(k) == v for k, v in match.items())]
 
 
 def operational_summary(data: dict[str, Any]) -> dict[str, Any]:
@@ -71,18 +79,25 @@ def operational_summary(data: dict[str, Any]) -> dict[str, Any]:
         a, b = verifier[0]
         stored_before = at(a, "stored")
         shown = _achieved(data, "G6", a, b)
-        verified = at(b, "verified") - at(a, "verified")
+        pieces_shown = _sim(sev, "piece_shown", a, b + 1, role="verifier")
+        thumbs = _sim(sev, "operator_satisfied", a, b + 1, role="verifier")
         stages["verifier_shown_stored_pieces"] = {
-            "ok": verified > 0 and verified >= stored_before and len(shown) >= stored_before,
+            # thumbs-up (the verifier saw every piece stored when it came) and the robot's G6
+            "ok": bool(thumbs) and len(pieces_shown) >= max(1, stored_before) and bool(shown),
             "present": [a, b], "stored_at_arrival": stored_before, "G6_achieved": len(shown),
-            "verified": verified,
+            "pieces_shown": len(pieces_shown), "thumbs_up": thumbs[0]["tick"] if thumbs else None,
         }
     if collector:
         a, b = collector[0]
+        thumbs = _sim(sev, "operator_satisfied", a, b + 1, role="collector")
+        taken = _sim(sev, "basket_taken", a, b + 2)
+        g5 = _achieved(data, "G5", a, b + 1)
         stages["basket_filled"] = {
-            "ok": at(b, "in_basket") > 0 and bool(_achieved(data, "G5", a, b + 1)),
-            "present": [a, b], "in_basket": at(b, "in_basket"),
-            "G5_achieved": len(_achieved(data, "G5", a, b + 1)),
+            # the collector's thumbs-up: the basket holds its target (sim truth), by G5 puts
+            "ok": bool(thumbs) and bool(g5),
+            "present": [a, b], "G5_achieved": len(g5),
+            "pieces_taken": int(taken[0].get("detail", {}).get("pieces", 0)) if taken else 0,
+            "thumbs_up": thumbs[0]["tick"] if thumbs else None,
         }
     humans_spans = verifier + collector
     interrupted = [
@@ -94,6 +109,11 @@ def operational_summary(data: dict[str, Any]) -> dict[str, Any]:
         nov = [t["tick"] for t in ticks if t["tick"] >= ran_out and t["selected_drive"] == "novelty"]
         stages["novelty_took_over"] = {"ok": bool(nov), "first": nov[0] if nov else None,
                                        "ticks_selected": len(nov)}
+        refills = _sim(sev, "bricks_refilled", ran_out, by="helper")
+        stages["helper_refilled_after_run_out"] = {
+            "ok": bool(refills), "ticks": [e["tick"] for e in refills],
+            "G3_achieved": _achieved(data, "G3", ran_out),
+        }
     learned = _edge_learned(data, "G8", "G3")
     stages["G3_learned_as_subgoal_of_G8"] = {"ok": learned is not None, "tick": learned}
 

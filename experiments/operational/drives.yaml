@@ -5,6 +5,17 @@
 # weights it by its coefficient. The coefficients are those of case b of Fig. 9 (the one the
 # paper keeps): only their ORDER matters (human 0.95 > task 0.85, energy 1.0 > task).
 # The Fig. 9 sweep overrides them with `--set coefficients.<drive>=<value>`.
+#
+# What makes "only the order matters" true (Fig. 9), the design choices of this file:
+# - selection `drive_first` (experiment.yaml sets it on the motivation): the drive with the
+#   highest c_j * D_j that has an available goal takes control (section 2: "the drive with
+#   the highest weighted value takes control"), then its most activated available goal. A
+#   drive with no available goal passes control on (4.3.4: no bricks -> novelty).
+# - every operational drive is 1 ("fully active") whenever its need is plainly unmet: the
+#   task drive always, except on the step a piece is stored (no lingering satiation); the
+#   human drive while a human waits; the energy drive once the light is below 0.35, where
+#   the cameras stop being fully reliable. Two unmet needs then compare by their
+#   coefficients alone, whatever the values.
 version: 1
 doc: Operational drives (task, human, energy, maintenance, integrity) and the cognitive drives
 drives:
@@ -24,12 +35,13 @@ drives:
     coefficient: 0.85
     regulation:
       type: homeostatic
-      # satiated by the storing itself (D_f falls to 0); then D = D_f * (1 - s) with s fading
-      # linearly over 10 steps: "the activation of the task drive increases again as the
-      # effect of the previous assembly on the drive fades" (4.3.2). 10 steps is about one
-      # assembly cycle of the sim's skills, so the energy drive can take over in between.
+      # satiated by the storing itself: D_f is 0 on the step a piece arrives in storage and 1
+      # again on the next ("resetting to 0 the two sensor values after the time point at
+      # which the drive is minimized", 4.3.2). No fade: a satiation that lasted ~10 steps
+      # (session 1) let the human and energy drives in after every stored piece even with
+      # c_task above theirs, so the behaviour depended on the cycle time, not on the order.
       below: 0.05
-      fade: {shape: linear, steps: 10}
+      fade: {shape: linear, steps: 0}
 
   human:
     kind: operational
@@ -56,11 +68,14 @@ drives:
     # `light` is in [0, 1], and b = 10 keeps the curve's shape over that range.
     input: light
     function: {type: power, a: 0.8, b: 10.0}
-    # 0.8^10 = 0.107 at full light -> 0 ("0 when the light is high"), 1 in the dark. The energy
-    # drive (c 1.0) then beats a fully active task drive (0.85) below light ~0.065, and a task
-    # drive that is still fading (~0.4) below light ~0.3: the light is restored before or after
-    # "reaching the drive limit" depending on the other drives, as in 4.3.2.
-    normalize: {lo: 0.107374, hi: 1.0}
+    # 0.8^10 = 0.107 at full light -> 0 ("0 when the light is high"); 0.8^3.5 = 0.458 at light
+    # 0.35 -> 1 (the drive limit, below it the camera images get noisy and objects start to
+    # be missed). Session 1 normalized to 1 only at light 0, so a fully active task drive
+    # (0.85) was beaten only below light 0.065, when the robot no longer sees: the order of
+    # c_energy and c_task made no difference. Now a stronger energy drive takes control
+    # between light ~0.41 (c_task/c_energy 0.85) and 0.35 (equal), while the robot still sees;
+    # a weaker one never beats a task drive that has an available goal.
+    normalize: {lo: 0.107374, hi: 0.457947}
     coefficient: 1.0
     regulation:
       type: homeostatic

@@ -14,5 +14,6 @@ stack:
       set: ["scenario=operational", "seed={seed}"]
     - service: perception
     - service: motivation
-      set: ["drives=experiments/operational/drives.yaml", "seed={seed}"]
+      # drive_first: the strongest drive with an available goal takes control (drives.yaml)
+      set: ["drives=experiments/operational/drives.yaml", "seed={seed}", "selection=drive_first"]
     - service: policies

@@ -36,8 +36,11 @@ operators:
     min_shown: 1
   - role: collector
     arrive: {min: 198, max: 202}
-    max_stay: 40
-    basket_target: 5
+    # designer choices (the paper: the basket fills with 5 pieces in ~25 steps at ~17 steps a
+    # piece; the authors' code: a basket of 4). Our skills take ~2-3 times longer per piece,
+    # so the collector waits for 3 pieces and stays up to 90 ticks before leaving unsatisfied.
+    max_stay: 90
+    basket_target: 3
 helper:
   delay_ticks: 3
   stay_ticks: 4

@@ -56,8 +56,11 @@ def test_energy_shape_is_decreasing_in_light():
     spec = load_drives(REPO / "experiments/operational/drives.yaml")
     d = Drive("energy", spec.drives["energy"])
     vals = [d.value_f({"light": x / 20}, None) for x in range(21)]
-    assert all(b < a for a, b in zip(vals, vals[1:], strict=False))
-    assert vals[0] == pytest.approx(1.0) and vals[-1] == pytest.approx(0.0, abs=1e-6)
+    # 1 (the drive limit) at and below light 0.35, strictly decreasing above, 0 at full light
+    assert all(v == pytest.approx(1.0) for v in vals[:8])
+    assert all(b < a for a, b in zip(vals[7:], vals[8:], strict=False))
+    assert vals[-1] == pytest.approx(0.0, abs=1e-6)
+    assert 0.8 < d.value_f({"light": 0.4}, None) < 0.9
 
 
 def test_expression_input_and_history():
@@ -80,10 +83,8 @@ def test_homeostatic_task_drive_satiates_and_fades_back():
         prev = env
     assert raws[:2] == [1.0, 1.0]
     assert raws[2] == 0.0 and reduced[2] and sum(reduced) == 1
-    # rises again linearly over the 10 fade steps, then stays at 1
-    assert raws[3] == pytest.approx(0.1) and raws[7] == pytest.approx(0.5)
-    assert raws[12] == pytest.approx(1.0) and raws[13] == 1.0
-    assert all(b >= a for a, b in zip(raws[2:], raws[3:], strict=False))
+    # the operational design (drives.yaml): no lingering satiation, fully active again at once
+    assert raws[3:] == [1.0] * (len(seq) - 3)
     assert task.step({"pieces_in_storage": 1}, {"pieces_in_storage": 1}).weighted == pytest.approx(0.85)
 
 
