@@ -136,16 +136,22 @@ def operational_summary(data: dict[str, Any]) -> dict[str, Any]:
 
 
 def count_summary(data: dict[str, Any]) -> dict[str, Any]:
-    """Assembled and verified parts of a run (Fig. 9), plus how dark it got."""
+    """Assembled and verified parts of a run (Fig. 9), plus how dark it got.
+
+    Counts come from the simulator's events (a piece the collector took away still counts):
+    ``assembled`` pieces ever assembled, ``verified`` pieces shown to the verifier,
+    ``in_basket`` pieces the collector took (or still in the basket at the end).
+    """
     ticks = data["ticks"]
+    sev = data["sim_events"]
     last = ticks[-1] if ticks else {}
     lights = [t["light"] for t in ticks if t["light"] == t["light"]]
     dark = sum(1 for x in lights if x < 0.3) / len(lights) if lights else 0.0
+    taken = sum(int(e.get("detail", {}).get("pieces", 0)) for e in sev if e["kind"] == "basket_taken")
     return {
-        # pieces ever assembled (truth counts pieces wherever they are; pieces are never undone)
-        "assembled": max((int(t["assembled"]) for t in ticks), default=0),
-        "verified": int(last.get("verified", 0)),
-        "in_basket": int(last.get("in_basket", 0)),
+        "assembled": sum(1 for e in sev if e["kind"] == "assembled"),
+        "verified": sum(1 for e in sev if e["kind"] == "piece_shown"),
+        "in_basket": taken + int(last.get("in_basket", 0)),
         "dark_fraction": round(dark, 3),
         "steps": len(ticks),
     }

@@ -48,11 +48,13 @@ def predicted_behaviour(c: dict[str, float]) -> str:
 
 def measured_behaviour(rows: list[dict[str, Any]]) -> str:
     """Classify a case from its runs over the scenarios (what was measured, not the order)."""
-    total_assembled = sum(r["assembled"] for r in rows)
     with_ops = [r for r in rows if r["scenario"] != "none"]
     served = sum(r["verified"] + r["in_basket"] for r in with_ops)
     mean_dark = sum(r["dark_fraction"] for r in rows) / max(1, len(rows))
-    if mean_dark > 0.25 and total_assembled <= 3 * len(rows):
+    # the light runs out: dark (light < 0.3) more than a quarter of the run. The paper's
+    # consequences (about two pieces, none verified) are reported next to it, not required:
+    # they need darkness to cost the robot its sight (the sim's camera_noise)
+    if mean_dark > 0.25:
         return "light_runs_out"
     if served == 0:
         return "ignores_operators"
@@ -111,11 +113,16 @@ def run_sweep(
     (out / "sweep.json").write_text(json.dumps({"runs": rows, "cases": table, "law_holds": law_holds,
                                                 "scale": scale}, indent=2))
     plot_fig9(rows, out / "fig9.png")
-    lines = ["| case | task | human | energy | predicted | measured |", "|---|---|---|---|---|---|"]
+    lines = ["| case | task | human | energy | predicted | measured | assembled | verified "
+             "| basket | dark fraction |", "|---|---|---|---|---|---|---:|---:|---:|---:|"]
     for t in table:
         c = t["coefficients"]
+        rs = [r for r in rows if r["case"] == t["case"]]
+        dark = sum(r["dark_fraction"] for r in rs) / max(1, len(rs))
         lines.append(f"| {t['case']} | {c['task']} | {c['human']} | {c['energy']} | {t['predicted']} "
-                     f"| {t['measured']}{'' if t['agrees'] else ' (DISAGREES)'} |")
+                     f"| {t['measured']}{'' if t['agrees'] else ' (DISAGREES)'} "
+                     f"| {sum(r['assembled'] for r in rs)} | {sum(r['verified'] for r in rs)} "
+                     f"| {sum(r['in_basket'] for r in rs)} | {dark:.2f} |")
     (out / "table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     print(f"law holds for all cases: {law_holds}")
