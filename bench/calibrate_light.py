@@ -6,7 +6,8 @@ Procedure (documented in docs/perception.md):
    calibration tool is an observer: it may read the simulator's true level; perception
    never does). On a real robot, dim the room in steps and read a lux meter, normalised
    to [0, 1] between "dark" and "full light".
-2. At each level, run perception's own brightness measure on the ceiling frame
+2. At each level, run perception's own brightness measure on the ceiling frame as the
+   camera delivers it (with the simulator's default camera noise, ``camera_noise``)
    (``services.perception.light.brightness`` over the detector's frame statistics).
 3. Fit ``services.perception.light.calibrate`` (isotonic piecewise-linear) and paste the
    printed ``light:`` block into the perception config (or the defaults in config.py).

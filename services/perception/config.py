@@ -23,6 +23,7 @@ class ColourClass(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     max_area: float = 1.0  # m^2, largest footprint of this class (size test)
     flat: bool = False  # a flat area on the table (height above the table must be small)
     max_height: float = 1.0  # m above the support: higher blobs are not this class (robot parts)
+    min_height: float = 0.0  # m above the support: lower blobs are not this class (depth support)
     graspable: bool = False  # a candidate for attention and for grasping
     footprint: float = 0.0  # m^2, top face of one object; a blob with k >= 2 times it is split
     # into k (touching objects of one colour); 0: never split
@@ -33,17 +34,19 @@ class ColourClass(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
 def _palette() -> dict[str, ColourClass]:
     return {
         "green_brick": ColourClass(
-            rgb=[30, 160, 60], s_min=150, graspable=True, max_height=0.5, max_area=0.012,
+            rgb=[30, 160, 60], s_min=150, graspable=True, max_height=0.5, min_height=0.015, max_area=0.012,
             footprint=0.0016,
         ),
         "orange_brick": ColourClass(
-            rgb=[240, 130, 20], s_min=200, graspable=True, max_height=0.5, max_area=0.012,
+            rgb=[240, 130, 20], s_min=200, graspable=True, max_height=0.5, min_height=0.015, max_area=0.012,
             footprint=0.0016,
         ),
         "button": ColourClass(
-            rgb=[230, 220, 40], hue_tol=6, s_min=150, max_height=0.15, max_area=0.02
+            rgb=[230, 220, 40], hue_tol=6, s_min=150, max_height=0.15, min_height=0.015, max_area=0.02
         ),
-        "box": ColourClass(rgb=[120, 60, 160], s_min=110, s_max=200, max_height=0.5, max_area=0.05),
+        "box": ColourClass(
+            rgb=[120, 60, 160], s_min=110, s_max=200, max_height=0.5, min_height=0.015, max_area=0.05
+        ),
         "storage_area": ColourClass(
             rgb=[200, 30, 30], s_min=160, flat=True, max_height=0.012, min_pixels=40, min_area=0.002,
             single=True,
@@ -53,7 +56,7 @@ def _palette() -> dict[str, ColourClass]:
             single=True,
         ),
         "basket": ColourClass(
-            rgb=[130, 90, 50], s_min=110, s_max=195, max_height=0.3, min_pixels=40, min_area=0.002,
+            rgb=[130, 90, 50], s_min=110, s_max=195, max_height=0.08, min_pixels=40, min_area=0.008,
             single=True,
         ),
     }
@@ -67,7 +70,10 @@ class ObjectsConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     brick_height: float = 0.04  # m, height of one brick (assembled piece: two)
     height_tol: float = 0.015  # m, tolerance on heights (assembled piece, flat areas)
     assembled_xy_tol: float = 0.025  # m, orange over green: centres closer than this
-    open_kernel: int = 0  # morphological opening kernel (px, 0: none) before components
+    region_smooth: int = 5  # px box filter before segmenting the table, areas and the basket
+    # (0/1: none): large surfaces average out camera noise; bricks are segmented unfiltered
+    open_kernel: int = 3  # morphological opening kernel (px, 0: none) before components: removes
+    # isolated pixels of a class (camera noise in dim light) so they form no object
     top_band: float = 0.01  # m, pixels within this of the blob's top give its position
     ground_margin: int = 6  # px around a blob where the support height is measured
 
@@ -102,9 +108,9 @@ class LightConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     # Piecewise-linear map from measured brightness (median V of background pixels, 0..255)
     # to the light level [0, 1]; fitted by `python bench/calibrate_light.py`. Default: the
     # simulator's renderer (TinyRenderer, ambient 0.04..0.75, diffuse 0.02..0.45 over the
-    # level, grey table (190, 190, 185)), measured by bench/calibrate_light.py: linear,
-    # brightness = 18.3 + 212.7 * level.
-    brightness: list[float] = msgspec.field(default_factory=lambda: [18.34, 231.0])
+    # level, grey table (190, 190, 185)) and camera noise, measured by bench/calibrate_light.py:
+    # linear, brightness = 21 + 211 * level.
+    brightness: list[float] = msgspec.field(default_factory=lambda: [21.0, 232.0])
     level: list[float] = msgspec.field(default_factory=lambda: [0.0, 1.0])
     source: str = "background"  # background: low-saturation pixels; image: whole-image mean
 

@@ -140,15 +140,24 @@ class Segmenter:
         self.bg_range = (np.array([0, 0, 20], np.uint8), np.array([179, cfg.table_s_max - 1, 255], np.uint8))
 
     def masks(self, rgb: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
-        """(class -> uint8 mask 0/255, background mask, HSV value channel)."""
+        """(class -> uint8 mask 0/255, background mask, HSV value channel of the background)."""
         hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
+        k = self.cfg.region_smooth
+        # large flat surfaces (table, areas, basket) are segmented on a box-filtered image:
+        # averaging k x k pixels divides the camera noise by k in dim light
+        hsv_s = cv2.cvtColor(cv2.blur(rgb, (k, k)), cv2.COLOR_RGB2HSV) if k > 1 else hsv
         out = {}
         for name, spans in self.ranges.items():
-            m = cv2.inRange(hsv, *spans[0])
+            c = self.cfg.classes[name]
+            src = hsv_s if (c.flat or c.single) else hsv
+            m = cv2.inRange(src, *spans[0])
             for lo, hi in spans[1:]:
-                m |= cv2.inRange(hsv, lo, hi)
+                m |= cv2.inRange(src, lo, hi)
             out[name] = m
-        return out, cv2.inRange(hsv, *self.bg_range), hsv[:, :, 2]
+        bg = cv2.inRange(hsv_s, *self.bg_range)
+        if k > 1:  # the filter mixes an object's rim with the table: no background there
+            bg = cv2.erode(bg, np.ones((k, k), np.uint8))
+        return out, bg, hsv_s[:, :, 2]
 
 
 class ObjectDetector:
@@ -158,6 +167,9 @@ class ObjectDetector:
         self.cfg = cfg
         self.seg = Segmenter(cfg)
         self._close = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9))
+        self._join = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+        k = cfg.region_smooth
+        self._rim = np.ones((k, k), np.uint8) if k > 1 else None
         self._open = (
             cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (cfg.open_kernel, cfg.open_kernel))
             if cfg.open_kernel > 1 else None
@@ -191,8 +203,8 @@ class ObjectDetector:
             stats["background_v"] = stats["mean_v"]
         table_z = stats["table_z"]
         support = bg.copy()
-        for n in self._support_classes:
-            support |= masks[n]
+        for n in self._support_classes:  # (eroded: the box filter blends their rims with what stands on them)
+            support |= masks[n] if self._rim is None else cv2.erode(masks[n], self._rim)
         support = (support > 0) & valid
         blobs: list[Blob] = []
         frame = {"cam": cam, "depth": depth, "z": z, "t": t, "table_z": table_z, "support": support}
@@ -210,22 +222,23 @@ class ObjectDetector:
                 if cv2.countNonZero(own) < c.min_pixels:
                     continue
             region = name == "basket" or c.flat
-            mask = own
-            if region:
-                mask = cv2.morphologyEx(own, cv2.MORPH_CLOSE, self._close)
-            elif self._open is not None:
-                mask = cv2.morphologyEx(own, cv2.MORPH_OPEN, self._open)
+            if self._open is not None:  # isolated pixels (sensor noise in dim light) are no object
+                own = cv2.morphologyEx(own, cv2.MORPH_OPEN, self._open)
+            # components: fragments of one object (split by noise) joined by a closing
+            mask = cv2.morphologyEx(own, cv2.MORPH_CLOSE, self._close if region else self._join)
             n, cc = cv2.connectedComponents(mask, connectivity=8)
             if n < 2:
                 continue
-            ys, xs = np.nonzero(own if region else mask)
+            ys, xs = np.nonzero(own)
             lab = cc[ys, xs]
             ys += by
             xs += bx
             keep = valid[ys, xs]
             ys, xs, lab = ys[keep], xs[keep], lab[keep]
-            if c.single:
-                lab = np.ones_like(lab)  # one instance: every component is part of it
+            if c.single:  # one instance: every component big enough is part of it
+                sizes = np.bincount(lab, minlength=n)
+                lab = np.where(sizes[lab] >= c.min_pixels, 1, 0)
+                ys, xs, lab = ys[lab > 0], xs[lab > 0], lab[lab > 0]
             order = np.argsort(lab, kind="stable")
             ys, xs, lab = ys[order], xs[order], lab[order]
             cuts = np.flatnonzero(np.diff(lab)) + 1
@@ -294,6 +307,8 @@ class ObjectDetector:
         if not (c.min_area <= area <= c.max_area):
             return None
         if height > c.max_height + (cfg.height_tol if c.flat else 0.0):
+            return None
+        if height < c.min_height:  # depth support: a colour patch flat on the table is no brick
             return None
         px_m = rng / cam.fx  # one pixel on the top face
         ext = hi - lo
