@@ -42,6 +42,10 @@ def test_operational_short_run_assembles_and_restores_the_light(tmp_path: Path) 
     assert summary["stages"]["light_restored_by_switch"]["ok"], summary["stages"]
     energy_ticks = [t["tick"] for t in data["ticks"] if t["selected_drive"] == "energy"]
     assert energy_ticks and min(energy_ticks) > 20
+    # c_energy > c_task: the energy drive takes control while the light still serves the
+    # cameras (drive limit at 0.35), not only once it is dark
+    light = {t["tick"]: t["light"] for t in data["ticks"]}
+    assert light[min(energy_ticks)] >= 0.3, light[min(energy_ticks)]
     # the run left its recording, readable with CRC validation
     with open(tmp_path / "op" / "run.mcap", "rb") as f:
         n = sum(1 for _ in make_reader(f, validate_crcs=True).iter_messages())
@@ -62,15 +66,12 @@ def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) ->
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scale", [1.0, 0.7])
+@pytest.mark.parametrize("scale", [1.0, 0.9])
 def test_the_energy_order_decides_whether_the_light_runs_out(tmp_path: Path, scale: float) -> None:
     """Cases b (c_energy > c_task) and c (c_task > c_energy) in the no-operator scenario:
     the law predicts the light is kept up in b and runs out in c, for any values with
-    those orders (scale 0.7 changes every value, not the order).
-
-    Acceptance test of issue 8, not yet met (measured 2026-12-13: dark fraction 0.117 in b,
-    0.144 in c): perception works down to light 0, so darkness never stops the task, and
-    the energy drive gets the robot after every stored piece in both cases."""
+    those orders (scale 0.9 changes every value, not the order; the values stay above
+    c_novelty 0.6, the order among all the drives is what counts)."""
     exp = load_experiment(EXPERIMENTS["operational"])
     rows = {}
     for case in ("b", "c"):
@@ -81,6 +82,43 @@ def test_the_energy_order_decides_whether_the_light_runs_out(tmp_path: Path, sca
     assert predicted_behaviour(CASES["b"]) == "desired"
     assert predicted_behaviour(CASES["c"]) == "light_runs_out"
     assert rows["c"]["dark_fraction"] > rows["b"]["dark_fraction"] + 0.2, json.dumps(rows)
+
+
+def _shifted_scenario(tmp_path: Path) -> Path:
+    """The operational scenario with the operators, the button removal and the run-out
+    moved (still inside the paper's reading: verifier ~85, collector ~200, 250, ~370)."""
+    import yaml
+
+    src = Path(__file__).resolve().parents[2] / "experiments/scenarios/operational.yaml"
+    sc = yaml.safe_load(src.read_text())
+    for op in sc["operators"]:
+        shift = 8 if op["role"] == "verifier" else -8
+        op["arrive"] = {"min": op["arrive"]["min"] + shift, "max": op["arrive"]["max"] + shift}
+    for ev in sc["events"]:
+        shift = -10 if ev["kind"] == "remove_button" else -12
+        ev["at"] = {"min": ev["at"]["min"] + shift, "max": ev["at"]["max"] + shift}
+    out = tmp_path / "operational_shifted.yaml"
+    out.write_text(yaml.safe_dump(sc))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", ["seed2", "seed3-shifted"])
+def test_the_fig10_stages_hold_for_other_seeds_and_event_times(tmp_path: Path, variant: str) -> None:
+    """Issue 8: every Fig. 10 stage in the 400-step operational run, for another seed and
+    other operator arrival / button-removal / run-out times. Acceptance test: see
+    docs/experiments.md for which stages were measured to hold."""
+    exp = load_experiment(EXPERIMENTS["operational"])
+    exp.record = False
+    seed = 2 if variant == "seed2" else 3
+    sets: dict[str, list[str]] = {}
+    if "shifted" in variant:
+        sets["sim_baxter"] = [f"scenario={_shifted_scenario(tmp_path)}"]
+    r = run_experiment(exp, tmp_path / variant, seed=seed, service_sets=sets, progress=False)
+    assert r.complete
+    summary = operational_summary(r.timeline.to_data())
+    failed = {k: v for k, v in summary["stages"].items() if not v["ok"]}
+    assert not failed, json.dumps(failed)
 
 
 def test_predicted_behaviour_depends_only_on_the_order() -> None:
