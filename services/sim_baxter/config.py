@@ -18,9 +18,12 @@ class CameraConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
 class SensorNoiseConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     """Camera sensor model applied to the rendered RGB frames (services/sim_baxter/sensor_noise.py)."""
 
-    enabled: bool = False  # false: the renderer's noise-free frames
-    gain: Annotated[float, msgspec.Meta(gt=0.0)] = 2.0  # DN per photoelectron at the fixed exposure/ISO (full scale 255 / gain e-)
-    read_noise: Annotated[float, msgspec.Meta(ge=0.0)] = 3.0  # electrons rms per pixel and channel
+    enabled: bool = True  # false: the renderer's noise-free frames
+    # DN per photoelectron at the fixed exposure (full scale 255 / gain = 1020 e-)
+    gain: Annotated[float, msgspec.Meta(gt=0.0)] = 0.25
+    # electrons rms per pixel and channel (x gain = an 11 DN noise floor): calibrated so that
+    # perception is unaffected above light ~0.3 and loses the bricks below ~0.1 (docs/perception.md)
+    read_noise: Annotated[float, msgspec.Meta(ge=0.0)] = 45.0
 
 
 class SimConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
