@@ -36,6 +36,9 @@ class ExperimentFile(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     seed: int = 1
     wall_timeout: float = 1800.0  # s; the run is stopped (and marked incomplete) after this
     record: bool = True  # record every key to run.mcap
+    # stop before the budget once, for each of these strings, a virtual goal whose predicate
+    # contains it was retired (bootstrap: push and grasp learned); [] = run the whole budget
+    stop_when_retired: list[str] = []
     stack: StackFile = msgspec.field(default_factory=StackFile)
 
 
@@ -132,6 +135,9 @@ def run_experiment(
                     bar.refresh()
                 if last_tick >= steps - 1:
                     break
+                if exp.stop_when_retired and _all_retired(obs, exp.stop_when_retired):
+                    steps = last_tick + 1  # done early: the run is complete
+                    break
             if bar is not None:
                 bar.close()
             time.sleep(0.5)  # the last tick's state and events
@@ -145,6 +151,12 @@ def run_experiment(
     result = RunResult(run_dir, max(done, 0), done >= steps, wall, timeline, exp, service_sets)
     (run_dir / "timeline.json").write_text(json.dumps(timeline.to_data()))
     return result
+
+
+def _all_retired(obs: Observer, parts: list[str]) -> bool:
+    preds = [str(e.get("detail", {}).get("predicate", "")) for e in obs.snapshot().motivation_events
+             if e.get("kind") == "virtual_goal_retired"]
+    return all(any(p in q for q in preds) for p in parts)
 
 
 def _progress(steps: int, name: str, seed: int) -> Any:
