@@ -1,7 +1,9 @@
 """The room light: a level in [0, 1] that decays each tick and that the lamp restores.
 
 Rendering scales TinyRenderer's ambient and diffuse coefficients with the level, so the
-mean brightness of the ceiling image tracks it (perception calibrates light from it).
+mean brightness of the ceiling image tracks it (perception calibrates light from it). Level
+0 is dim, not black; what makes the dark cost sight is the camera's noise floor on the
+dim frames (sensor_noise.py).
 """
 
 from __future__ import annotations
