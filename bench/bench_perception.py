@@ -8,15 +8,21 @@ may read the simulator's truth, perception never does):
    by construction.
 2. ``sim scenes``: seeded scenes built in sim_baxter's own world (in-process ``Sim``):
    bricks, assembled pieces (welded by the simulator), pieces in storage and in the
-   basket, random light, random operators with or without thumbs-up; truth = SimTruth.
+   basket, random light in a lit room (``LIT``..1), random operators with or without
+   thumbs-up; truth = SimTruth.
    Then the right arm moves to a seeded pose over the table and the scene is scored again,
    at first sight (a fresh perception, so what the arm hides is missed: the truth is every
    object in the image bounds, occluded or not) and as the next frame of the perception
    that saw the scene before (objects hidden by the arm are kept).
 3. ``sim humans``: the head camera alone, seeded random line-ups of the three operators
-   (each in view or not, thumbs-up or not) at random light levels in [0, 1].
+   (each in view or not, thumbs-up or not) at random light levels in [0, 1], scored apart
+   for light >= ``LIT`` and below.
 4. ``sim run``: the operational scenario's timeline tick by tick (light decays, operators
-   arrive and leave), robot idle; perception vs SimTruth every tick.
+   arrive and leave), robot idle; perception vs SimTruth every tick, lit and dark ticks apart.
+5. ``sight vs light``: seeded sim scenes, each rendered at 11 light levels with the
+   simulator's camera noise (``camera_noise``), all operators in view, a fresh perception
+   per frame: recall of bricks/pieces/button and of areas/basket, false positives, badges
+   read, light error. ``--light-only`` runs just this, with the noise on and off.
 
 Printed: object precision / recall (same class, within 5 cm in xy), median position error
 (3D for objects, xy for regions), identity accuracy (per scene and role: that role's
@@ -29,7 +35,7 @@ ceiling (the whole object pipeline) and head (ArUco humans); and the added laten
 publishing the frames of a tick to receiving its Percept, through a real router and the
 perception service process.
 
-Run: ``python bench/bench_perception.py [--quick]``.
+Run: ``python bench/bench_perception.py [--quick] [--light-only]``.
 """
 
 from __future__ import annotations
@@ -64,6 +70,9 @@ from tests.perception.scenes import (  # noqa: E402
 )
 
 ROLES = ("verifier", "collector", "helper")
+LIT = 0.3  # light level from which perception is expected to see (camera noise below)
+LIGHT_LEVELS = [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.5, 0.75, 1.0]
+SMALL = ("green_brick", "orange_brick", "assembled_piece", "button")  # what darkness hides first
 
 
 def clock(k: int, t: float = 0.0) -> Clock:
@@ -264,7 +273,7 @@ def build_sim_scene(sim, seed: int) -> tuple[bool, dict[str, bool]]:
             add(str(rng.choice(["green_brick", "orange_brick"])), *xy, yaw=float(rng.uniform(0, 1.5)))
     for _ in range(3):  # settle; the simulator welds orange-on-green pieces
         sim.sample()
-    level = float(rng.uniform(0.03, 1.0))
+    level = float(rng.uniform(LIT, 1.0))  # a lit room (darkness: bench_sight_vs_light)
     sim.light.level = level
     sim.world.set_lamp(level)
     truth_h = {}
@@ -335,11 +344,11 @@ def bench_sim_scenes(n: int, frames_out: list) -> list[Score]:
     return [plain, first, after]
 
 
-def bench_sim_humans(n: int) -> Score:
+def bench_sim_humans(n: int) -> list[Score]:
     """Head camera only: n seeded random line-ups of the operators at random light levels."""
     from services.sim_baxter import humans as simhumans
 
-    s = Score("sim humans (head camera)")
+    lit, dark = Score(f"sim humans (head camera, light {LIT}..1)"), Score(f"sim humans (head camera, light 0..{LIT})")
     sim = make_sim("operational")
     core = PerceptionCore(Config())
     rng = np.random.default_rng(77)
@@ -357,17 +366,19 @@ def bench_sim_humans(n: int) -> Score:
             frames = {img.camera: (img, info) for info, img in sim.render(k)}
             inp = Inputs(clock=clock(k))
             inp.head, inp.head_info = frames["head"]
+            s = lit if sim.light.level >= LIT else dark
             s.humans(truth_h, core.step(inp))
             s.frames += 1
     finally:
         sim.close()
-    return s
+    return [lit, dark]
 
 
-def bench_sim_run(ticks: int) -> Score:
+def bench_sim_run(ticks: int) -> list[Score]:
     from services.sim_baxter.world import TABLE_TOP
 
-    s = Score(f"sim run ({ticks} ticks)")
+    lit = Score(f"sim run ({ticks} ticks), ticks with light >= {LIT}")
+    dark = Score(f"sim run ({ticks} ticks), ticks with light < {LIT}")
     sim = make_sim("operational")
     core = PerceptionCore(Config())
     try:
@@ -380,6 +391,7 @@ def bench_sim_run(ticks: int) -> Score:
             inp = _sim_inputs(sim, tick, prop)
             truth = sim.truth(tick)
             pc = core.step(inp)
+            s = lit if truth.light_level >= LIT else dark
             cam = CameraModel.from_info(inp.ceiling_info)
             s.m.add(match(pc.objects, sim_truth_objects(truth, cam, TABLE_TOP)))
             th = {r: (r in truth.thumbs_up) for r in truth.humans_present}
@@ -391,7 +403,60 @@ def bench_sim_run(ticks: int) -> Score:
             s.frames += 1
     finally:
         sim.close()
-    return s
+    return [lit, dark]
+
+
+def bench_sight_vs_light(seeds: int, levels: list[float], noise: bool = True) -> list[dict[str, str]]:
+    """Seeded sim scenes, each at every light level (camera noise on or off), scored by a fresh
+    perception: recall of bricks, pieces and the button, of areas and the basket, false
+    positives, badges read (all three operators in view), light estimate error."""
+    from services.sim_baxter import humans as simhumans
+    from services.sim_baxter.config import SensorNoiseConfig
+    from services.sim_baxter.sensor_noise import SensorNoise
+    from services.sim_baxter.world import TABLE_TOP
+
+    sim = make_sim("operational")
+    if not noise:
+        sim.noise = SensorNoise(SensorNoiseConfig(enabled=False))
+    small = {lv: Match() for lv in levels}
+    other = {lv: Match() for lv in levels}
+    badges = {lv: [0, 0] for lv in levels}
+    lerr: dict[float, list[float]] = {lv: [] for lv in levels}
+    tick = 0
+    try:
+        for seed in range(seeds):
+            build_sim_scene(sim, seed)
+            for role in ROLES:
+                simhumans.place(sim.cid, sim.bodies[role], True, role != "helper" and seed % 2 == 0)
+            for lv in levels:
+                tick += 1
+                sim.light.level = lv
+                sim.world.set_lamp(lv)
+                inp = _sim_inputs(sim, tick, sim.proprio(tick))
+                pc = PerceptionCore(Config()).step(inp)
+                cam = CameraModel.from_info(inp.ceiling_info)
+                truth = sim_truth_objects(sim.truth(tick), cam, TABLE_TOP)
+                small[lv].add(match([o for o in pc.objects if o.cls in SMALL], [t for t in truth if t.cls in SMALL]))
+                other[lv].add(match([o for o in pc.objects if o.cls not in SMALL],
+                                    [t for t in truth if t.cls not in SMALL]))
+                seen = {h.role for h in pc.humans}
+                badges[lv][0] += sum(r in seen for r in ROLES)
+                badges[lv][1] += len(ROLES)
+                lerr[lv].append(abs(pc.scalars["light"] - lv))
+    finally:
+        sim.close()
+    rows = []
+    for lv in levels:
+        a, b = small[lv], other[lv]
+        rows.append({
+            "light": f"{lv:.2f}",
+            "bricks, pieces, button: recall": f"{a.recall:.2f} ({a.tp}/{a.tp + a.fn})",
+            "areas, basket: recall": f"{b.recall:.2f} ({b.tp}/{b.tp + b.fn})",
+            "false positives": str(a.fp + b.fp),
+            "badges read": f"{badges[lv][0] / max(1, badges[lv][1]):.2f} ({badges[lv][0]}/{badges[lv][1]})",
+            "light err max": f"{max(lerr[lv]):.3f}",
+        })
+    return rows
 
 
 # --- speed -----------------------------------------------------------------------------
@@ -479,11 +544,20 @@ def main() -> int:
     ap.add_argument("--ticks", type=int, default=160)
     ap.add_argument("--latency-ticks", type=int, default=40)
     ap.add_argument("--no-sim", action="store_true")
+    ap.add_argument("--light-seeds", type=int, default=8, help="scenes of the sight-vs-light sweep")
+    ap.add_argument("--light-only", action="store_true", help="only the sight-vs-light sweep")
     ap.add_argument("--verbose", action="store_true", help="print misses and disagreements")
     args = ap.parse_args()
     if args.quick:
         args.fixtures, args.sim_scenes, args.ticks, args.latency_ticks = 10, 4, 20, 15
-        args.sim_humans = 20
+        args.sim_humans, args.light_seeds = 20, 2
+    if args.light_only:
+        print("## Sight vs light (camera noise on)")
+        print(table(bench_sight_vs_light(args.light_seeds, LIGHT_LEVELS)))
+        print()
+        print("## Sight vs light (camera noise off)")
+        print(table(bench_sight_vs_light(args.light_seeds, LIGHT_LEVELS, noise=False)))
+        return 0
     cpus = sorted(os.sched_getaffinity(0))
     os.sched_setaffinity(0, {cpus[-1]})
     cv2.setNumThreads(1)
@@ -508,12 +582,17 @@ def main() -> int:
             scores.append(sc)
             rows.append(sc.row())
         print(f"sim scenes done in {time.perf_counter() - t0:.1f} s", flush=True)
-        scores.append(bench_sim_humans(args.sim_humans))
-        rows.append(scores[-1].row())
+        for sc in bench_sim_humans(args.sim_humans):
+            scores.append(sc)
+            rows.append(sc.row())
         t0 = time.perf_counter()
-        scores.append(bench_sim_run(args.ticks))
-        rows.append(scores[-1].row())
+        for sc in bench_sim_run(args.ticks):
+            scores.append(sc)
+            rows.append(sc.row())
         print(f"sim run done in {time.perf_counter() - t0:.1f} s", flush=True)
+        t0 = time.perf_counter()
+        sight = bench_sight_vs_light(args.light_seeds, LIGHT_LEVELS)
+        print(f"sight vs light done in {time.perf_counter() - t0:.1f} s", flush=True)
     if not frames:
         with tempfile.TemporaryDirectory() as d, World(Path(d)) as w:
             random_scene(w, 0)
@@ -533,6 +612,10 @@ def main() -> int:
     print("## gesture >= 0.98; light within 0.05 after calibration, monotonic)")
     print(table(rows))
     print()
+    if sim_ok:
+        print("## Sight vs light: simulator scenes with camera noise, a fresh perception per frame")
+        print(table(sight))
+        print()
     print(f"speed, one core ({len(frames)} frames x 2): ceiling {speed['ceiling_cpu_ms']:.2f} ms CPU/frame "
           f"= {speed['ceiling_fps']:.0f} fps (wall {speed['ceiling_wall_ms']:.2f} ms); head "
           f"{speed['head_cpu_ms']:.2f} ms CPU/frame = {speed['head_fps']:.0f} fps (wall {speed['head_wall_ms']:.2f} ms)")
