@@ -2,10 +2,12 @@
 # effectance, equally weighted), on the 4.2 scene. Starts from the bootstrap LTM seed.
 name: bootstrap
 description: "Fig. 7: push and grasp learned from novelty and effectance"
-steps: 600
+steps: 400  # the step budget; the run ends earlier once push and grasp are learned
 seed: 1
 wall_timeout: 2400
 record: true
+# push (an object moved) and grasp (the holding sensor turned on) virtual goals retired
+stop_when_retired: ["objects_moved", "delta(holding)"]
 stack:
   services:
     - service: ltm

@@ -10,6 +10,15 @@ objects:
   - {name: orange_block, cls: orange_brick, xy: [0.72, -0.04], jitter: 0.03, size: [0.02, 0.02, 0.02], mass: 0.03}
   - {name: button, cls: button, xy: [0.62, 0.06], jitter: 0.02, size: [0.022, 0.022, 0.02], mass: 0.05}
   - {name: box, cls: box, xy: [0.68, -0.36], jitter: 0.03, size: [0.022, 0.022, 0.03], mass: 0.05}
+# a brick that falls off the table is replaced (a person puts a new one down): the robot
+# keeps something to learn on. Not while one is held: the delay is longer than a grasp.
+supply:
+  enabled: true
+  region_center: [0.70, -0.14]
+  region_size: [0.12, 0.20]
+  keep: {green_brick: 1, orange_brick: 1}
+  refill_delay_ticks: 15
+  max_bricks: 3
 light:
   initial: 1.0
   decay_per_tick: 0.0   # the light plays no part in 4.2

@@ -17,17 +17,22 @@ manages virtual goals (sections 3.2 and 4.2):
   values of that percept, e.g. ``(moved_class == 'orange_brick') and (objects_moved >
   0.02)``), origin ``virtual``, linked effectance -> goal. Its activation is the effectance
   drive's weighted value (high while the effect is unpredicted). No new goal is made where
-  an active virtual goal's predicate already holds.
+  an active virtual goal of the same kind (push, grasp) already holds.
 * interest: the world-model error related to the goal: the error that created it, then
   moved towards the error seen each time the goal is reached, fading slowly with time. The
   largest interest is the internal scalar ``virtual_error``; a drive that reads
   ``max(prediction_error, virtual_error)`` (experiments/bootstrap/drives.yaml) stays active
   until the goal is mastered.
 * retirement: once it is reached consistently (``retire_reaches`` rising edges of its
-  predicate within the last ``retire_window`` steps) while the prediction error is low (the
-  mean error at its last ``retire_reaches`` reaches below ``retire_error``), it is retired
-  (goal ``retired`` in LTM, event). The utility model learned for it is kept in LTM by the
-  executive as a skill.
+  predicate within the last ``retire_window`` steps) while the world model predicts the
+  effect (the mean error at its last ``retire_reaches`` reaches below ``retire_error``), it
+  is retired (goal ``retired`` in LTM, event). The error of a reach is the one the executive
+  reports for that very tick (it arrives one step later, as for effects; a reach without
+  one for ``stale_ticks`` steps takes the error current at the reach). The utility model
+  learned for it is kept in LTM by the executive as a skill.
+* scalars of object motion (:class:`ObjectMotion`): which object moved, how far, how near
+  the gripper was, and the class of the object nearest to the gripper (``near_class``: the
+  grasp region names the object that was caught, not the attention focus).
 """
 
 from __future__ import annotations
@@ -68,10 +73,10 @@ def _default_effects() -> list[EffectSpec]:
         ),
         EffectSpec(
             name="grasp",
-            # the holding sensor turned on
+            # the holding sensor turned on; the object caught is the one nearest to the gripper
             when="delta(holding) > 0.5",
-            region=["delta(holding) > 0.5", "focus_class == '{focus_class}'"],
-            target={"object": "{focus_class}", "effect": "grasp"},
+            region=["delta(holding) > 0.5", "near_class == '{near_class}'"],
+            target={"object": "{near_class}", "effect": "grasp"},
         ),
     ]
 
@@ -81,7 +86,10 @@ class EffectanceConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True)
     stale_ticks: int = 3  # a prediction error older than this is treated as 0
     effect_error: float = 0.3  # e above this: the change was not predicted
     effects: list[EffectSpec] = msgspec.field(default_factory=_default_effects)
-    retire_error: float = 0.1  # retire only when the error at recent reaches is below this
+    # retire only when the mean error at recent reaches is below this: the world model
+    # predicts the effect (the error the executive reports is normalized, 1 = the whole
+    # change unpredicted; see services/policies/world_model.py)
+    retire_error: float = 0.3
     retire_window: int = 50  # steps
     retire_reaches: int = 5  # reaches within the window that count as 'consistently'
     max_active: int = 8  # at most this many unretired virtual goals
@@ -102,6 +110,7 @@ class VirtualGoalState:
     interest: float = 0.0  # the world-model error related to this goal (see the config)
     reaches: deque[int] = field(default_factory=deque)  # ticks of the last reaches
     errors: deque[float] = field(default_factory=deque)  # error at each of those reaches
+    pending: list[tuple[int, float]] = field(default_factory=list)  # (reach tick, error then)
 
 
 class _Env(dict):
@@ -195,7 +204,10 @@ class Effectance:
                         return compile_expr(self.active[gid].goal.predicate).truth(env, prev)
                     except ExprError:
                         return False
-            if any(achieved(gid) for gid in self.active):
+            # (an active goal of the same kind: a grasp that also moved the object is still
+            # a new grasp effect, not a push)
+            kind = f"virtual_{spec.name}_"
+            if any(achieved(gid) for gid, st in self.active.items() if st.goal.name.startswith(kind)):
                 return None
             try:
                 values = _Env(env)
@@ -228,16 +240,26 @@ class Effectance:
         return None
 
     def update(self, tick: int, reached: set[str], error: float) -> list[Goal]:
-        """Count reaches; return the virtual goals to retire now."""
+        """Count reaches; return the virtual goals to retire now. ``error`` is the error
+        current at ``tick``; a reach's own error is looked up as it arrives."""
         out: list[Goal] = []
         w = self.cfg.retire_window
         fade = 0.5 ** (1.0 / self.cfg.interest_half_life) if self.cfg.interest_half_life > 0 else 1.0
         for gid, st in list(self.active.items()):
             st.interest *= fade
             if gid in reached:
-                st.reaches.append(tick)
-                st.errors.append(error)
-                st.interest += self.cfg.interest_rate * (error - st.interest)
+                st.pending.append((tick, error))
+            still = []
+            for t, e_then in st.pending:  # the error of tick t arrives after percept t
+                e = self.error_of(t)
+                if e is None and tick - t < self.cfg.stale_ticks:
+                    still.append((t, e_then))
+                    continue
+                e = e_then if e is None else e
+                st.reaches.append(t)
+                st.errors.append(e)
+                st.interest += self.cfg.interest_rate * (e - st.interest)
+            st.pending = still
             while st.reaches and st.reaches[0] <= tick - w:
                 st.reaches.popleft()
                 st.errors.popleft()
@@ -250,6 +272,10 @@ class Effectance:
                     del self.active[gid]
         return out
 
+    def reach_errors(self) -> dict[str, list[tuple[int, float]]]:
+        """(tick, error) of the counted reaches of each active virtual goal (diagnostics)."""
+        return {gid: list(zip(st.reaches, st.errors, strict=True)) for gid, st in self.active.items()}
+
 
 # --- internal scalars from the percept's objects ---------------------------------------
 
@@ -260,8 +286,12 @@ class ObjectMotion:
     An object is matched to the previous percept by track id, else (the tracker may give an
     object that jumped a new id) to the nearest previous object of the same class.
     focus_class, focus_moved (m), objects_moved (m, the largest move), moved_class (its
-    class) and moved_gripper_distance (m, from the gripper to that object before it moved).
+    class), moved_gripper_distance (m, from the gripper to that object before it moved) and
+    near_class (the class of the object nearest to the gripper now, '' if none).
     """
+
+    # things the gripper acts on (areas and the basket are places, not objects)
+    near_classes = ("green_brick", "orange_brick", "button", "box", "assembled_piece")
 
     def __init__(self, side: str = "right") -> None:
         self.side = side
@@ -294,7 +324,12 @@ class ObjectMotion:
             "objects_moved": 0.0,
             "moved_class": "",
             "moved_gripper_distance": 1e3,
+            "near_class": "",
         }
+        near = [(float(o.distance[self.side]), o.track_id, o.cls) for o in p.objects
+                if self.side in o.distance and o.cls in self.near_classes]
+        if near:
+            out["near_class"] = min(near)[2]
         if big is not None and big[0] > 0.0:
             d, tid, q = big
             obj = next(o for o in p.objects if o.track_id == tid)

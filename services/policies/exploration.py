@@ -8,7 +8,9 @@ motion, and the percept variables that follow from it (distance and bearing to t
 object in focus). Candidates are scored by the ``motivation/novelty`` queryable (the
 motivation service's trajectory buffer); if the query fails or times out, by a local
 buffer of the last M states with the paper's formula (n = 0.5). The most novel
-reachable candidate is executed. Every executed step is kept in ``trajectory``. With
+reachable candidate is executed; a candidate whose path could push a perceived object
+other than towards the middle of the workspace (out of reach: :func:`pushes_outward`) is
+not used. Every executed step is kept in ``trajectory``. With
 probability ``policy_prob`` per tick the executive tries a random Table 2 policy of the LTM
 instead (on a random perceived object; ask_nicely needs none), then goes on exploring.
 """
@@ -51,6 +53,36 @@ class ExploreConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     max_ik: int = 6  # IK attempts per tick (most novel first)
     trajectory: int = 2000  # executed steps kept
     seed: int = 0
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    t = float(np.clip(np.dot(p - a, ab) / max(1e-12, float(np.dot(ab, ab))), 0.0, 1.0))
+    return float(np.linalg.norm(a + t * ab - p))
+
+
+def pushes_outward(obs: Observation, target: np.ndarray, centre: tuple[float, float],
+                   contact: float = 0.08, keep: float = 0.08) -> bool:
+    """The straight tool path to ``target`` comes near a perceived object (within ``contact``
+    of its middle: the hand is wider than the fingers) without moving towards the workspace
+    ``centre``, while the object is more than ``keep`` from it: a push could take the object
+    out of reach (or out of the ceiling camera's view)."""
+    path = target - obs.tool
+    n = float(np.linalg.norm(path[:2]))
+    if n < 1e-3:
+        return False
+    c = np.array(centre, dtype=float)
+    for o in obs.objects():
+        if o.size[2] <= 0.005:  # flat areas are not pushed
+            continue
+        mid = np.array(o.position, dtype=float) - np.array([0.0, 0.0, 0.5 * o.size[2]])
+        inward = c - mid[:2]
+        r = float(np.linalg.norm(inward))
+        if r <= keep or _segment_distance(mid, obs.tool, target) > contact:
+            continue
+        if float(np.dot(path[:2] / n, inward / r)) < 0.5:
+            return True
+    return False
 
 
 def local_novelty(buffer: list[np.ndarray], cands: np.ndarray, n: float) -> np.ndarray:
@@ -129,7 +161,9 @@ class Explorer:
         cands = self.candidates(obs)
         preds = [self.predict(obs, t) for t in cands]
         nov, source = self.score(obs, preds)
-        for k in np.argsort(-nov)[: self.cfg.max_ik]:  # bounded: a failing IK costs tens of ms
+        centre = (0.5 * sum(self.cfg.x_range), 0.5 * sum(self.cfg.y_range))
+        order = [k for k in np.argsort(-nov) if not pushes_outward(obs, cands[int(k)], centre)]
+        for k in order[: self.cfg.max_ik]:  # bounded: a failing IK costs tens of ms
             t = cands[int(k)]
             try:
                 res = self.kin.ik(t, 0.0, seed=obs.q)

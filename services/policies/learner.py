@@ -7,6 +7,11 @@ a few SGD steps; then N candidate tool targets around the object and around the 
 are predicted kinematically (next distance, next speed) and the one of highest expected
 utility is executed, with an exploration rate that falls as the goal is reached more
 often. The gripper stays open: the close-gripper reflex of the executive does grasping.
+Push candidates come from behind the object as seen from the middle of the workspace,
+and paths that could push it other than towards there are not used, so the object stays
+in reach (and in view) while the skill is practised. If the goal's object is not perceived
+(the arm may hide it from the ceiling camera) or no candidate is reachable, the arm goes
+back to the ready pose, which uncovers the table.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ import numpy as np
 
 from motive.messages import WorldModelError
 from motive.messages.ltm import Policy
+from services.policies.exploration import pushes_outward
 from services.policies.kinematics import ArmKinematics, IKError
 from services.policies.types import Action, Observation, StepResult
 from services.policies.utility import UtilityModel
@@ -43,12 +49,14 @@ class UtilityLearner:
         self._stored_at = 0
         self.last_u = 0.0
         self.last_tick = -10**9
+        # middle of the workspace (the explorer's ranges): objects are pushed towards it
+        ex = getattr(cfg, "explore", None)
+        self.centre = (np.array([0.5 * sum(ex.x_range), 0.5 * sum(ex.y_range)]) if ex is not None
+                       else np.array([0.675, -0.215]))
 
     def _object(self, obs: Observation):
         if self.cls:
-            o = obs.nearest(self.cls)
-            if o is not None:
-                return o
+            return obs.nearest(self.cls)  # never another class: that is not this goal's object
         if obs.percept is not None and obs.percept.focus >= 0:
             o = obs.track(obs.percept.focus)
             if o is not None and not self.cls:
@@ -80,24 +88,27 @@ class UtilityLearner:
         self.last_tick = obs.tick
         o = self._object(obs)
         if o is None:
-            return StepResult(Action(arm=obs.q.copy()), "search", "running",
+            return StepResult(self._uncover(obs), "search", "running",
                               f"object {self.cls or 'in focus'} not perceived")
         pos = np.array(o.position, dtype=float)
         mid = pos - np.array([0, 0, 0.5 * o.size[2]])
         d = float(o.distance.get("right", np.linalg.norm(pos - obs.tool)))
         reached = achieved
-        if obs.motivation is None and wm is not None and wm.error > 1.0:
+        if obs.motivation is None and wm is not None and wm.error > 0.5:
             reached = True
         self.um.observe(d, obs.tool_speed, reached)
         self.um.train(steps=10)
         # candidates: around the object (at its mid height and above it) and around the tool
         cands = []
         table = mid[2] - 0.5 * o.size[2]
+        inward = self.centre - mid[:2]
+        th0 = float(np.arctan2(inward[1], inward[0])) if np.linalg.norm(inward) > 0.05 else None
         for _ in range(self.n_candidates):
             r = self.rng.random()
             if self.effect == "push" and r < 0.6:
                 # along a line through the object, low over the table: behind it, at it, beyond it
-                th = self.rng.uniform(-np.pi, np.pi)
+                # (the line points to the middle of the workspace, within +-0.8 rad)
+                th = self.rng.uniform(-np.pi, np.pi) if th0 is None else th0 + self.rng.uniform(-0.8, 0.8)
                 u = np.array([np.cos(th), np.sin(th), 0.0])
                 t = mid + u * self.rng.uniform(-0.10, 0.06)
                 t[2] = table + self.rng.uniform(0.008, 0.02)
@@ -122,6 +133,7 @@ class UtilityLearner:
         order = [self.um.choose(preds, explore)]
         order += [int(i) for i in np.argsort(-self.um.value(np.array([p[0] for p in preds]),
                                                             np.array([p[1] for p in preds])))]
+        order = [k for k in dict.fromkeys(order) if not pushes_outward(obs, cands[k], tuple(self.centre))]
         for k in order[: self.max_ik]:  # bounded: a failing IK costs tens of ms
             try:
                 res = self.kin.ik(cands[k], 0.0, seed=obs.q)
@@ -132,7 +144,12 @@ class UtilityLearner:
                          gripper="close" if self.effect == "push" and not obs.holding else None)
             return StepResult(act, "learn", "running",
                               f"U={self.last_u:.2f} samples={len(self.um.samples)} reached={self.um.reached}")
-        return StepResult(Action(arm=obs.q.copy()), "learn", "running", "no reachable candidate")
+        return StepResult(self._uncover(obs), "learn", "running", "no reachable candidate")
+
+    def _uncover(self, obs: Observation) -> Action:
+        """Back to the ready pose (open), where the arm hides little of the table."""
+        return Action(arm=self.kin.ready.copy(), speed=0.5, tool_target=self.kin.ready_pos.copy(),
+                      gripper="open" if not obs.holding and not obs.gripper_open else None)
 
     def store(self, knowledge: Any) -> None:
         """Put the model (with its curve) and its policy in LTM."""

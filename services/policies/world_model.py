@@ -7,9 +7,22 @@ tracked class. Action: the commanded tool displacement and the gripper command.
 The tool is predicted kinematically (it goes where it was commanded); every other
 variable is predicted as "unchanged + a learned delta" by a small torch MLP whose last
 layer starts at zero, so before any learning the model predicts that actions have no
-effect on the world: the first push or grasp is a surprise. The error of an action is
-``e = max_i max(0, |pred_i - actual_i| - floor_i) / scale_i`` over the world variables
-(objects not perceived on either side are left out), published as WorldModelError.
+effect on the world: the first push or grasp is a surprise.
+
+The error of a transition is normalized per variable, so that 1 means "the whole change
+was unpredicted" and ~0 "the change was predicted", whatever the variable's unit::
+
+    e_i = max(0, |pred_i - actual_i| - floor_i) / scale_i        e = min(1, max_i e_i)
+
+over the variables perceived on both sides. ``floor_i`` is the perception noise (1.2 cm
+for positions, 0.1 for the binary sensors); ``scale_i`` is the typical size of a real
+change of that variable, learned on-line (a running mean of the changes larger than
+``3 floor_i``; it starts at 3 cm for positions, 0.9 for binaries). e is published as
+WorldModelError.
+
+Training: SGD on minibatches replayed from the robot's own transitions; half of each batch
+comes from the transitions that were surprising when they happened (e > ``surprise``),
+because effects are rare among the steps and would otherwise be averaged away.
 """
 
 from __future__ import annotations
@@ -24,24 +37,32 @@ from torch import nn
 from services.policies.types import Observation
 
 TRACKED = ("green_brick", "orange_brick", "button", "box")
+TOOL_CENTRE = np.array([0.65, -0.20, -0.10])  # m, middle of the workspace (input centring)
 
 
 class WorldModel:
     def __init__(self, model_id: str = "wm_policies", classes: tuple[str, ...] = TRACKED,
-                 pos_scale: float = 0.03, pos_floor: float = 0.012, lr: float = 0.05, seed: int = 0) -> None:
+                 pos_scale: float = 0.03, pos_floor: float = 0.012, bin_floor: float = 0.1,
+                 lr: float = 0.05, surprise: float = 0.3, seed: int = 0) -> None:
         torch.manual_seed(seed)
         self.id = model_id
         self.classes = classes
         self.variables = ["holding", "object_between_pads"] + [f"{c}_{a}" for c in classes for a in ("x", "y")]
         n = len(self.variables)
         self.n_in = 3 + n + 4  # tool xyz, world variables, action (dx, dy, dz, close)
-        self.net = nn.Sequential(nn.Linear(self.n_in + n, 32), nn.Tanh(), nn.Linear(32, n))
+        self.net = nn.Sequential(nn.Linear(self.n_in + n, 32), nn.Tanh(), nn.Linear(32, 32), nn.Tanh(),
+                                 nn.Linear(32, n))
         nn.init.zeros_(self.net[-1].weight)
         nn.init.zeros_(self.net[-1].bias)
-        self.opt = torch.optim.SGD(self.net.parameters(), lr=lr)
-        self.scale = np.array([1.0, 1.0] + [pos_scale] * (n - 2))
-        self.floor = np.array([0.0, 0.0] + [pos_floor] * (n - 2))
+        self.opt = torch.optim.SGD(self.net.parameters(), lr=lr, momentum=0.9)
+        self.out_scale = np.array([1.0, 1.0] + [pos_scale] * (n - 2))  # output units
+        self.floor = np.array([bin_floor, bin_floor] + [pos_floor] * (n - 2))
+        self.scale = np.array([1.0 - bin_floor, 1.0 - bin_floor] + [pos_scale] * (n - 2))  # learned
+        self.scale_min = self.floor * 2
+        self.scale_rate = 0.1
+        self.surprise = surprise
         self.samples: deque[tuple[np.ndarray, np.ndarray, np.ndarray]] = deque(maxlen=1000)
+        self.surprising: deque[tuple[np.ndarray, np.ndarray, np.ndarray]] = deque(maxlen=300)
         self.errors: deque[float] = deque(maxlen=200)
         self._rng = random.Random(seed)
         self._last: np.ndarray | None = None  # last known world state (fills occlusions)
@@ -63,30 +84,46 @@ class WorldModel:
     def _input(self, tool: np.ndarray, s: np.ndarray, m: np.ndarray, action: np.ndarray) -> np.ndarray:
         rel = s.copy()
         for i in range(2, len(s), 2):  # object positions relative to the tool (what matters for contact)
-            rel[i:i + 2] = (s[i:i + 2] - tool[:2]) if m[i] else 0.0
-        return np.concatenate([tool, rel / self.scale, action, m.astype(float)])
+            rel[i:i + 2] = np.clip((s[i:i + 2] - tool[:2]) / 0.1, -3.0, 3.0) if m[i] else 0.0
+        act = np.concatenate([action[:3] / 0.1, action[3:]])
+        return np.concatenate([(tool - TOOL_CENTRE) / 0.2, rel, act, m.astype(float)])
 
     def predict(self, tool: np.ndarray, s: np.ndarray, m: np.ndarray, action: np.ndarray) -> np.ndarray:
         x = torch.tensor(self._input(tool, s, m, action), dtype=torch.float32)
         with torch.no_grad():
             d = self.net(x[None]).numpy()[0]
-        return s + d * self.scale
+        return s + d * self.out_scale
 
     def error(self, pred: np.ndarray, actual: np.ndarray, valid: np.ndarray) -> float:
+        """Normalized error in [0, 1] (module docstring)."""
         if not np.any(valid):
             return 0.0
         e = np.maximum(0.0, np.abs(pred - actual) - self.floor) / self.scale
-        return float(np.max(e[valid]))
+        return float(min(1.0, np.max(e[valid])))
+
+    def adapt_scale(self, s: np.ndarray, s_next: np.ndarray, valid: np.ndarray) -> None:
+        """Running mean of the size of real changes, per variable."""
+        d = np.abs(s_next - s)
+        big = valid & (d > 3 * self.floor)
+        self.scale[big] += self.scale_rate * (d[big] - self.floor[big] - self.scale[big])
+        np.maximum(self.scale, self.scale_min, out=self.scale)
 
     def learn(self, tool: np.ndarray, s: np.ndarray, m: np.ndarray, action: np.ndarray,
               s_next: np.ndarray, m_next: np.ndarray, steps: int = 8) -> None:
         x = self._input(tool, s, m, action)
         valid = m & m_next
-        target = np.where(valid, (s_next - s) / self.scale, 0.0)
-        self.samples.append((x, target, valid.astype(float)))
-        data = list(self.samples)
+        error = self.error(self.predict(tool, s, m, action), s_next, valid)
+        target = np.where(valid, (s_next - s) / self.out_scale, 0.0)
+        sample = (x, target, valid.astype(float))
+        self.samples.append(sample)
+        if error > self.surprise:
+            self.surprising.append(sample)
+        self.adapt_scale(s, s_next, valid)
+        data, rare = list(self.samples), list(self.surprising)
         for _ in range(steps):
             b = [data[self._rng.randrange(len(data))] for _ in range(min(16, len(data)))]
+            if rare:
+                b += [rare[self._rng.randrange(len(rare))] for _ in range(min(16, len(data)))]
             bx = torch.tensor(np.array([t[0] for t in b]), dtype=torch.float32)
             by = torch.tensor(np.array([t[1] for t in b]), dtype=torch.float32)
             bm = torch.tensor(np.array([t[2] for t in b]), dtype=torch.float32)

@@ -210,16 +210,19 @@ def test_virtual_goal_created_on_an_unpredicted_push_and_retired_once_mastered()
     m.effectance.on_error(wm(4, 0.9))
     res = m.step(_obj_percept(5, 0.60, 0.0, 0.3))
     assert not [e for e in res.events if e.kind == "virtual_goal_created"]
-    # the robot learns to push it: reached 3 times with a low prediction error -> retired
+    # the robot learns to push it: reached 3 times and the world model predicts the push ->
+    # retired. The error that counts is the one of the reach tick itself (it arrives after
+    # that percept), not the error of the step before (high here: the approach surprised it)
     tick, x = 6, 0.60
     retired = []
     for _ in range(4):
-        m.effectance.on_error(wm(tick - 1, 0.02))
+        m.effectance.on_error(wm(tick - 1, 0.9))
         x += 0.05
         res = m.step(_obj_percept(tick, x, 0.0, 0.3))  # moved: reached
         retired += [e for e in res.events if e.kind == "virtual_goal_retired"]
         m.effectance.on_error(wm(tick, 0.02))
-        m.step(_obj_percept(tick + 1, x, 0.0, 0.3))
+        res = m.step(_obj_percept(tick + 1, x, 0.0, 0.3))
+        retired += [e for e in res.events if e.kind == "virtual_goal_retired"]
         tick += 2
     assert [e.goal_id for e in retired] == [vid]
     assert m.graph.goals[vid].goal.retired
@@ -281,9 +284,11 @@ def test_a_retired_point_is_not_made_a_virtual_goal_again_at_once():
            "focus_class": "box", "holding": 0.0}
     g = eff.detect(1, env, None, 0.9)
     assert g is not None
-    assert [r.id for r in eff.update(2, {g.id}, 0.01)] == [g.id]
+    assert eff.update(2, {g.id}, 0.01) == []  # the reach's own error has not arrived yet
+    eff.on_error(wm(2, 0.01))
+    assert [r.id for r in eff.update(3, set(), 0.5)] == [g.id]
     assert eff.detect(5, env, None, 0.9) is None
-    again = eff.detect(12, env, None, 0.9)
+    again = eff.detect(14, env, None, 0.9)
     assert again is not None and again.id != g.id
 
 

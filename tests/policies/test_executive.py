@@ -74,7 +74,7 @@ def test_reflex_closes_on_object_between_pads_and_world_model_is_surprised(kin):
     obs = w.advance(out.action)
     assert obs.holding
     out = ex.step(obs, "G1")  # holding appeared although the model predicted nothing: an effect
-    assert out.world_model is not None and out.world_model.error >= 1.0
+    assert out.world_model is not None and out.world_model.error >= 0.9  # normalized: 1 = all unpredicted
     assert "holding" in out.world_model.variables
 
 

@@ -1,0 +1,70 @@
+"""Effectance: a virtual goal is retired only when the world model predicted its reaches."""
+
+from __future__ import annotations
+
+from motive.messages import PerceivedObject, Percept, WorldModelError
+from services.motivation.effectance import Effectance, EffectanceConfig, ObjectMotion
+
+PUSH = {"objects_moved": 0.05, "moved_gripper_distance": 0.02, "moved_class": "orange_brick",
+        "focus_class": "box", "near_class": "orange_brick", "holding": 0.0}
+
+
+def wm(tick: int, e: float) -> WorldModelError:
+    return WorldModelError(tick=tick, model_id="wm", error=e, variables=[], predicted=[], actual=[])
+
+
+def reach_often(eff: Effectance, gid: str, reach_error: float, other_error: float) -> list[str]:
+    """Reach every other tick; the reach ticks' own errors are ``reach_error``."""
+    retired = []
+    for t in range(2, 30):
+        eff.on_error(wm(t - 1, reach_error if (t - 1) % 2 == 0 else other_error))
+        retired += [g.id for g in eff.update(t, {gid} if t % 2 == 0 else set(), 0.0)]
+    return retired
+
+
+def test_reaches_the_world_model_did_not_predict_keep_the_goal():
+    eff = Effectance(EffectanceConfig(retire_reaches=5))
+    g = eff.detect(1, PUSH, None, 0.9)
+    assert g is not None and g.predicate == "(moved_class == 'orange_brick') and (objects_moved > 0.02)"
+    # reached 14 times, but each push surprised the world model (the steps between did not)
+    assert reach_often(eff, g.id, reach_error=0.8, other_error=0.0) == []
+    assert g.id in eff.active and eff.virtual_error() > 0.5
+
+
+def test_reaches_the_world_model_predicted_retire_the_goal():
+    eff = Effectance(EffectanceConfig(retire_reaches=5))
+    g = eff.detect(1, PUSH, None, 0.9)
+    # the steps between reaches surprised it (they do not count), the pushes did not
+    assert reach_often(eff, g.id, reach_error=0.05, other_error=0.9) == [g.id]
+    assert not eff.active
+
+
+def test_a_reach_whose_error_never_arrives_takes_the_error_current_at_the_reach():
+    eff = Effectance(EffectanceConfig(retire_reaches=1, stale_ticks=2))
+    g = eff.detect(1, PUSH, None, 0.9)
+    assert eff.update(5, {g.id}, 0.05) == []
+    assert eff.update(6, set(), 0.9) == []
+    assert [r.id for r in eff.update(7, set(), 0.9)] == [g.id]
+
+
+def test_the_grasp_goal_names_the_object_caught_not_the_focus():
+    eff = Effectance(EffectanceConfig())
+    env = dict(PUSH, objects_moved=0.0, holding=1.0, near_class="green_brick", focus_class="box")
+    g = eff.detect(3, env, dict(env, holding=0.0), 0.9)
+    assert g is not None and g.name.startswith("virtual_grasp")
+    assert "near_class == 'green_brick'" in g.predicate and g.target["object"] == "green_brick"
+
+
+def test_object_motion_reports_the_class_nearest_to_the_gripper():
+    def obj(tid, cls, x, d):
+        return PerceivedObject(track_id=tid, cls=cls, position=[x, 0.0, -0.16], size=[0.04, 0.04, 0.04],
+                               distance={"right": d}, angle={"right": 0.0}, pixels=100)
+
+    om = ObjectMotion("right")
+    p = Percept(tick=0, stamp=0.0, scalars={}, objects=[obj(1, "green_brick", 0.6, 0.30),
+                                                        obj(2, "box", 0.7, 0.05),
+                                                        obj(3, "storage_area", 0.7, 0.01)], humans=[])
+    out = om.step(p)
+    assert out["near_class"] == "box"  # areas are places, not objects
+    out = om.step(Percept(tick=1, stamp=1.0, scalars={}, objects=[], humans=[]))
+    assert out["near_class"] == ""
