@@ -21,7 +21,9 @@ first class perceived now is used. Then these binding rules (``Executive._bind``
   (``piece_in_assembly_area``), else the green one; bricks lying in an area (assembly,
   storage, basket) are not picked; the nearest of the class is taken;
 - ``object: assembled_piece``: one outside the storage area when the place is the storage
-  area (G7), else one in the storage area (G5, G6: pieces shown or collected come from it);
+  area (G7; a stored one is never taken), else one in the storage area if any (G5, G6:
+  pieces shown or collected come from it); without a place or human (G11, a sub-goal) the
+  place is that of the most activated assembled-piece goal of the selected drive;
 - ``put_object_in`` with an empty gripper grasps ``object`` first; with no ``place`` it
   sets the held piece down on the table (``set_down``, e.g. G10 gripper_is_free); an
   orange brick put into the assembly area goes on top of the green brick lying there;
@@ -194,14 +196,21 @@ class Executive:
                      else ["green_brick", "orange_brick"])
             o = self._pick(obs, order, avoid_inside=True)
             params["object"] = o.cls if o is not None else order[0]
+            params["avoid_areas"] = list(AREAS)  # a lost track is never replaced by a brick in an area
             if o is not None:
                 params["track_id"] = o.track_id
         elif obj == "assembled_piece" and not (skill == "put_object_in" and obs.holding):
-            from_storage = params.get("place") != "storage_area"
+            place = params.get("place")
+            if place is None and "human" not in params:
+                place = self._served_place(obs)  # a bare sub-goal (G11): the place of the goal it serves
             pieces = obs.objects("assembled_piece")
-            pref = [o for o in pieces if (inside(obs, o) == "storage_area") == from_storage]
-            if pref or pieces:
-                params["track_id"] = (pref or pieces)[0].track_id
+            if place == "storage_area":  # to be stored: never one that already is
+                pref = [o for o in pieces if inside(obs, o) != "storage_area"]
+                params["avoid_areas"] = ["storage_area"]
+            else:  # shown or collected: a stored one if there is one
+                pref = [o for o in pieces if inside(obs, o) == "storage_area"] or pieces
+            if pref:
+                params["track_id"] = pref[0].track_id
         if skill == "put_object_in":
             place = params.get("place", "")
             if not place:
@@ -220,6 +229,22 @@ class Executive:
         if skill == "show_object" and "human" in params:
             params.setdefault("role", params.pop("human"))
         return skill, params
+
+    def _served_place(self, obs: Observation) -> str | None:
+        """The place of the most activated goal of the selected drive that moves an assembled
+        piece somewhere (storage, basket) or shows it (''); None when there is none."""
+        mot, kn = obs.motivation, self.knowledge
+        if mot is None or kn is None:
+            return None
+        best, best_a = None, -1.0
+        for ga in mot.goals:
+            g = kn.goal(ga.goal_id)
+            if (ga.drive != mot.selected_drive or g is None or g.target.get("object") != "assembled_piece"
+                    or not ({"place", "human"} & set(g.target))):
+                continue
+            if ga.activation > best_a:
+                best, best_a = g, ga.activation
+        return None if best is None else best.target.get("place", "")
 
     def _pick(self, obs: Observation, classes: list[str], avoid_inside: bool):
         for c in classes:
