@@ -1,6 +1,6 @@
 # Section 4.3 of the paper (operational drives), the Fig. 10 timeline (400 steps):
 # light starts high and decays; the robot restores it with the button (lamp switch);
-# verification operator ~85-150 (wants to see each stored piece), collection operator
+# verification operator ~80-92 arrival (wants to see each stored piece), collection operator
 # ~200-225 (brings the basket, waits for basket_target pieces); the button is removed at
 # 250; the bricks run out at ~370 (afterwards only a help request brings more).
 # Positions: m in the robot base frame; bricks 0.04 m cubes (graspable), assembled =
@@ -20,7 +20,10 @@ basket_xy: [0.68, 0.16]
 light:
   initial: 1.0
   decay_per_tick: 0.015   # 1.0 -> 0.25 at tick 50 (mdb_motiven: -2 % of full per step)
-  dark_threshold: 0.3
+  # the helper, when asked, turns the lamp on below this level (choice: a dim room, where the
+  # robot's energy drive is near its limit of 0.35, not only a dark one; 0.3 made the first
+  # request of each cycle come too early and go unanswered)
+  dark_threshold: 0.45
   press_force: 3.0
 supply:
   enabled: true           # one loose brick of each colour is kept on the table...
@@ -31,11 +34,11 @@ supply:
   helper_refill: 2        # pairs the helper brings when asked and no brick is left
 operators:
   - role: verifier
-    arrive: {min: 82, max: 88}
+    arrive: {min: 80, max: 92}
     max_stay: 70
     min_shown: 1
   - role: collector
-    arrive: {min: 198, max: 202}
+    arrive: {min: 192, max: 208}
     # designer choices (the paper: the basket fills with 5 pieces in ~25 steps at ~17 steps a
     # piece; the authors' code: a basket of 4). Our skills take ~2-3 times longer per piece,
     # so the collector waits for 3 pieces and stays up to 90 ticks before leaving unsatisfied.
@@ -45,5 +48,5 @@ helper:
   delay_ticks: 3
   stay_ticks: 4
 events:
-  - {at: {min: 250, max: 250}, kind: remove_button}
-  - {at: {min: 365, max: 375}, kind: bricks_run_out}
+  - {at: {min: 245, max: 255}, kind: remove_button}
+  - {at: {min: 355, max: 375}, kind: bricks_run_out}

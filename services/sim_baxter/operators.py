@@ -9,7 +9,7 @@ the helper who answers help requests. Bodies are drawn by humans.py; this is the
   basket holds ``basket_target`` pieces, thumbs-up, leaves taking the basket and its pieces.
 - both leave unsatisfied after ``max_stay`` ticks.
 - helper: comes ``delay_ticks`` after a help request; if the room is dark it turns the light
-  on, else if no brick is left it brings ``helper_refill`` pairs; stays ``stay_ticks``.
+  on, and if no brick is left it brings ``helper_refill`` pairs; stays ``stay_ticks``.
 """
 
 from __future__ import annotations
@@ -106,11 +106,12 @@ def tick_helper(h: Helper, k: int, w: World) -> list[tuple[str, dict]]:
     if not h.in_view and h.arrive_tick >= 0 and k >= h.arrive_tick:
         h.in_view, h.leave_tick, h.arrive_tick = True, k + h.spec.stay_ticks, -1
         ev.append(("operator_arrived", {"role": "helper"}))
+        # the helper fixes whatever is wrong: a dim room and an empty table, both in one visit
         if w.dark:
             ev.append(("helper_light_on", {"role": "helper"}))
-        elif w.no_bricks:
+        if w.no_bricks:
             ev.append(("helper_brings_bricks", {"role": "helper"}))
-        else:
+        if not (w.dark or w.no_bricks):
             ev.append(("helper_nothing_to_do", {"role": "helper"}))
     elif h.in_view and k >= h.leave_tick:
         h.in_view = False
