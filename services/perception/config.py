@@ -101,7 +101,8 @@ class HumansConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     # where a thumbs-up card is held, in badge widths: [lateral towards the image centre, up]
     thumbs_offset: list[float] = msgspec.field(default_factory=lambda: [2.5, 2.5])
     thumbs_max_dx: float = 2.0  # max distance (badge widths) of a card from that expected spot
-    dim_level: float = 60.0  # median grey below which detection is repeated on an equalised image
+    dim_level: float = 20.0  # median grey below which detection is repeated on an equalised image
+    # (light below ~0.1; above it the noisy equalised pass finds nothing more and costs 2-3x)
 
 
 class LightConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
