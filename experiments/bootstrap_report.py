@@ -3,7 +3,10 @@
 Reads the run's own long-term memory file after the stack stopped (the utility models the
 executive stored as skills) and the observer's timeline. The shape checks are the ones
 Fig. 7 shows: push utility highest at distance ~0 with a speed above a threshold; grasp
-utility higher the closer and the slower.
+utility higher the closer and the slower. A skill counts as learned when its virtual goal
+was retired (the world model predicts the effect and the utility model reaches it
+consistently) and its utility model passes the shape check. Also plotted: each model's
+training curve (mean SGD loss per training call).
 """
 
 from __future__ import annotations
@@ -53,6 +56,26 @@ def grasp_shape_ok(value: Any) -> dict[str, Any]:
             "decreasing_in_speed": float((by_speed <= 1e-6).mean())}
 
 
+def plot_training_curves(models: list[tuple[str, list[float]]], path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for label, curve in models:
+        ax.plot(range(len(curve)), curve, label=label)
+    ax.set_xlabel("training call (one per learning tick)")
+    ax.set_ylabel("mean squared error")
+    ax.set_yscale("log")
+    ax.set_title("utility models: training curves")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def learned_models(run_dir: Path) -> list[dict[str, Any]]:
     """Utility models in the run's LTM with the goal each serves."""
     from services.ltm.store import LtmStore
@@ -83,7 +106,12 @@ def bootstrap_summary(data: dict[str, Any], run_dir: Path) -> dict[str, Any]:
 
     plot_timeline(data, run_dir / "timeline.png")
     models = learned_models(run_dir)
-    surfaces, skills = [], {}
+    surfaces, skills, curves = [], {}, []
+    ev = data["motivation_events"]
+    created = [e for e in ev if e["kind"] == "virtual_goal_created"]
+    retired = [e for e in ev if e["kind"] == "virtual_goal_retired"]
+    created_at = {e["goal_id"]: e["tick"] for e in created}
+    retired_at = {e["goal_id"]: e["tick"] for e in retired}
     for entry in models:
         um = UtilityModel.from_model(entry["model"])
         skill = entry["skill"]
@@ -91,23 +119,32 @@ def bootstrap_summary(data: dict[str, Any], run_dir: Path) -> dict[str, Any]:
         skills.setdefault(skill, []).append({
             "model": entry["model"].id, "goal": entry["goal"], "predicate": entry["predicate"],
             "retired": entry["retired"], "samples": entry["model"].stats.get("samples", 0),
+            "reached": entry["model"].stats.get("reached", 0),
+            "created_tick": created_at.get(entry["goal"]), "retired_tick": retired_at.get(entry["goal"]),
             "shape": check,
         })
         surfaces.append((f"{skill} ({entry['model'].id})", lambda d, v, um=um: um.value(d, v)))
+        if entry["model"].curve:
+            curves.append((f"{skill} ({entry['model'].id})", list(entry["model"].curve)))
     if surfaces:
         plot_utility_surfaces(surfaces, run_dir / "fig7_utility_models.png")
-    ev = data["motivation_events"]
-    created = [e for e in ev if e["kind"] == "virtual_goal_created"]
-    retired = [e for e in ev if e["kind"] == "virtual_goal_retired"]
+    if curves:
+        plot_training_curves(curves, run_dir / "fig7_training_curves.png")
 
     def learned(skill: str) -> bool:
-        return any(s["shape"]["ok"] for s in skills.get(skill, []))
+        return any(s["shape"]["ok"] and s["retired"] for s in skills.get(skill, []))
+
+    def retired_tick(skill: str) -> int | None:
+        ticks = [s["retired_tick"] for s in skills.get(skill, []) if s["retired_tick"] is not None]
+        return min(ticks) if ticks else None
 
     return {
         "steps": len(data["ticks"]),
         "virtual_goals_created": [(e["tick"], e["goal_id"]) for e in created],
         "virtual_goals_retired": [(e["tick"], e["goal_id"]) for e in retired],
         "skills": skills,
+        "push_retired_tick": retired_tick("push"),
+        "grasp_retired_tick": retired_tick("grasp"),
         "push_learned": learned("push"),
         "grasp_learned": learned("grasp"),
         "both_learned": learned("push") and learned("grasp"),

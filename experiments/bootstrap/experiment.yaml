@@ -16,5 +16,8 @@ stack:
       set: ["scenario=bootstrap", "seed={seed}"]
     - service: perception
     - service: motivation
-      set: ["drives=experiments/bootstrap/drives.yaml", "graph_file=experiments/bootstrap/ltm.yaml", "seed={seed}"]
+      # retirement: 5 reaches within 50 steps while the world model predicted, on average,
+      # more than half of each reach's effect (normalized error < 0.5; services/motivation/effectance.py)
+      set: ["drives=experiments/bootstrap/drives.yaml", "graph_file=experiments/bootstrap/ltm.yaml", "seed={seed}",
+            "effectance.retire_error=0.5", "effectance.retire_reaches=5", "effectance.retire_window=50"]
     - service: policies

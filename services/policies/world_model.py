@@ -109,7 +109,7 @@ class WorldModel:
         np.maximum(self.scale, self.scale_min, out=self.scale)
 
     def learn(self, tool: np.ndarray, s: np.ndarray, m: np.ndarray, action: np.ndarray,
-              s_next: np.ndarray, m_next: np.ndarray, steps: int = 8) -> None:
+              s_next: np.ndarray, m_next: np.ndarray, steps: int = 16) -> None:
         x = self._input(tool, s, m, action)
         valid = m & m_next
         error = self.error(self.predict(tool, s, m, action), s_next, valid)
