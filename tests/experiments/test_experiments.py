@@ -63,6 +63,37 @@ def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) ->
     assert _achieved(data, "G1"), "novelty exploration never reached a novel state"
     created = [e for e in data["motivation_events"] if e["kind"] == "virtual_goal_created"]
     assert created, "no unpredicted effect became a virtual goal in 120 steps"
+    # the world model's error is normalized (1 = the whole change unpredicted): effectance
+    # is not saturated by ordinary steps, only effects are surprises
+    import msgpack
+
+    errors = []
+    with open(tmp_path / "bs" / "run.mcap", "rb") as f:
+        for _, ch, msg in make_reader(f).iter_messages():
+            if ch.message_encoding == "msgpack" and ch.topic.endswith("policies/world_model"):
+                errors.append(msgpack.unpackb(msg.data)["error"])
+    assert len(errors) >= 100 and all(0.0 <= e <= 1.0 for e in errors)
+    assert sum(e > 0.3 for e in errors) / len(errors) < 0.3, sorted(errors)[-20:]
+    # the executive learned a utility model for a virtual goal from the robot's own samples
+    # and stored it in the run's LTM
+    from experiments.bootstrap_report import learned_models
+
+    models = learned_models(tmp_path / "bs")
+    assert any(m["model"].stats.get("samples", 0) > 0 and m["origin"] == "virtual" for m in models), models
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2])
+def test_bootstrap_learns_push_and_grasp_with_fig7_shapes(tmp_path: Path, seed: int) -> None:
+    """Issue 8 "bootstrap learns both skills" and issue 7's Fig. 7 ranking, on utility models
+    trained from the robot's own samples in the simulator (the run's LTM)."""
+    from experiments.bootstrap_report import bootstrap_summary
+
+    exp = load_experiment(EXPERIMENTS["bootstrap"])
+    result = run_experiment(exp, tmp_path / "bs", seed=seed, progress=False)
+    assert result.complete
+    summary = bootstrap_summary(result.timeline.to_data(), tmp_path / "bs")
+    assert summary["push_learned"] and summary["grasp_learned"], json.dumps(summary, indent=1)
 
 
 @pytest.mark.slow
