@@ -4,7 +4,8 @@ step latency (in-process and per tick over the bus), measured side by side in on
     python bench/bench_policies.py [--seeds 5]
 
 Starts a router, sim_baxter and perception per scene (bootstrap: grasp, push;
-operational: put, press), runs each skill from the test process as ``policies`` (the same
+operational: put, press, and the assembly cycle green -> assembly area, orange -> on the
+green, assembled piece -> storage as three put_object_in with grasp), runs each skill from the test process as ``policies`` (the same
 RobotIO + Executive the service runs), and prints a table.
 """
 
@@ -33,6 +34,11 @@ SKILLS = {
     "operational": [("put_object_in", {"object": "green_brick", "place": "assembly_area"}),
                     ("press_object", {"object": "button"})],
 }
+
+# one assembly cycle of the operational run, as the Table 2 skills run it (no motivation)
+CYCLE = [("put_object_in", {"object": "green_brick", "place": "assembly_area"}),
+         ("put_object_in", {"object": "orange_brick", "place": "green_brick"}),
+         ("put_object_in", {"object": "assembled_piece", "place": "storage_area"})]
 
 
 def pct(xs: list[float], p: float) -> float:
@@ -72,6 +78,15 @@ def in_process(kin: ArmKinematics, n: int = 60) -> dict[str, list[float]]:
     return out
 
 
+def phase_ticks(statuses) -> dict[str, int]:
+    """Ticks per phase of one skill run (the phase each tick's status reports)."""
+    out: dict[str, int] = {}
+    for st in statuses:
+        if st.policy and st.result in ("running", "success", "failure"):
+            out[st.phase] = out.get(st.phase, 0) + 1
+    return out
+
+
 def on_sim(seeds: int) -> tuple[dict[str, dict[str, list[float]]], list[float], list[float]]:
     res: dict[str, dict[str, list[float]]] = {}
     step_ms: list[float] = []
@@ -84,15 +99,30 @@ def on_sim(seeds: int) -> tuple[dict[str, dict[str, list[float]]], list[float], 
                 time.sleep(0.3)
                 r.next_tick()
                 for name, params in skills:
-                    rr = res.setdefault(name, {"ticks": [], "wall": [], "ok": []})
+                    rr = res.setdefault(name, {"ticks": [], "wall": [], "ok": [], "phases": []})
                     for seed in range(seeds):
                         r.reset(seed)
                         ep = r.skill(name, dict(params), max_ticks=50)
                         rr["ticks"].append(ep.ticks)
                         rr["wall"].append(ep.wall)
                         rr["ok"].append(1.0 if ep.result == "success" else 0.0)
+                        rr["phases"].append(phase_ticks(ep.statuses))
                         step_ms += ep.step_ms
                         tick_wall.append(ep.wall / max(1, ep.ticks + 1))
+                if scene == "operational":
+                    cyc = res.setdefault("assembly cycle", {"ticks": [], "wall": [], "ok": [], "phases": []})
+                    for seed in range(seeds):
+                        r.reset(seed)
+                        ticks, wall, ok = 0, 0.0, True
+                        for name, params in CYCLE:
+                            ep = r.skill(name, dict(params), max_ticks=50)
+                            ticks, wall = ticks + ep.ticks, wall + ep.wall
+                            if ep.result != "success":
+                                ok = False
+                                break
+                        cyc["ticks"].append(ticks)
+                        cyc["wall"].append(wall)
+                        cyc["ok"].append(1.0 if ok else 0.0)
                 r.kin.close()
     return res, step_ms, tick_wall
 
@@ -113,6 +143,15 @@ def main() -> None:
         t = rr["ticks"]
         print(f"  {name:<16} {statistics.mean(rr['ok']):6.2f}   {statistics.median(t):5.1f} [{min(t)}-{max(t)}]"
               f"         {statistics.median(rr['wall']):6.2f}      {statistics.median(rr['wall']) / statistics.median(t):5.2f}")
+    print("\nticks per phase (mean over the seeds; a phase's tick is the one that commands its motion)")
+    for name, rr in res.items():
+        if not rr["phases"]:
+            continue
+        names: list[str] = []
+        for ph in rr["phases"]:
+            names += [k for k in ph if k not in names]
+        cells = [f"{k} {statistics.mean(ph.get(k, 0) for ph in rr['phases']):.1f}" for k in names]
+        print(f"  {name:<16} " + ", ".join(cells))
     print(f"\nexecutive step on the sim (ms): p50 {pct(step_ms, 50):.2f}  p90 {pct(step_ms, 90):.2f}  "
           f"p99 {pct(step_ms, 99):.2f}  (n={len(step_ms)})")
     print(f"whole lockstep tick, wall (s): median {statistics.median(tick_wall):.3f}")

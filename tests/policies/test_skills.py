@@ -28,7 +28,8 @@ def test_grasp_object_succeeds_and_lifts(kin):
     res = run_skill(w, make(kin, "grasp_object", {"object": "green_brick"}))
     assert res[-1].result == "success", res[-1].reason
     assert phases(res)[:4] == ["approach", "descend", "close", "lift"]
-    assert w.held is not None and w.tool[2] > TABLE_Z + 0.12
+    assert len(res) <= 4, [r.phase for r in res]  # one tick per phase
+    assert w.held is not None and w.tool[2] > TABLE_Z + 0.10
 
 
 def test_grasp_fails_when_object_not_perceived(kin):
@@ -57,6 +58,7 @@ def test_put_object_in_area_and_on_green(kin):
     res = run_skill(w, make(kin, "put_object_in", {"place": "assembly_area", "held_height": 0.05}))
     assert res[-1].result == "success", res[-1].reason
     assert phases(res) == ["carry", "lower", "release", "retreat"]
+    assert len(res) <= 5, [r.phase for r in res]
     g = w.objects[0]
     assert abs(g.xy[0] - 0.68) < 0.09 and abs(g.xy[1] + 0.05) < 0.09 and w.held is None
     # orange on top of the green brick
@@ -86,7 +88,8 @@ def test_press_object_reaches_the_button(kin):
     w = KinWorld(kin, [Obj("button", [0.65, -0.25], size=[0.05, 0.05, 0.02], graspable=False)])
     res = run_skill(w, make(kin, "press_object"))
     assert res[-1].result == "success", res[-1].reason
-    assert phases(res) == ["above", "press", "dwell", "up"]
+    assert phases(res) == ["above", "press", "up"]
+    assert len(res) <= 4, [r.phase for r in res]
 
 
 def test_show_object_grasps_then_presents(kin):
@@ -134,3 +137,27 @@ def test_set_down_places_before_release(kin):
     # it was released low, not dropped from the lift height
     rel = next(i for i, r in enumerate(res) if r.action.gripper == "open")
     assert rel >= 1
+
+
+def test_a_piece_to_store_is_never_taken_from_storage(kin):
+    """G7 binding: with only a stored assembled piece in view, nothing is picked (no re-grasp)."""
+    from services.policies.executive import Executive, ExecutiveConfig
+
+    storage = Obj("storage_area", [0.62, -0.40], size=[0.2, 0.2, 0.0], flat=True)
+    stored = Obj("assembled_piece", [0.62, -0.40], size=[0.05, 0.05, 0.10])
+    w = KinWorld(kin, [storage, stored])
+    ex = Executive(ExecutiveConfig(), kin, None, None)
+    obs = w.observe()
+    skill, params = ex._bind("put_object_in", {"object": "assembled_piece", "place": "storage_area"}, obs)
+    assert "track_id" not in params and params["avoid_areas"] == ["storage_area"]
+    res = run_skill(w, make(kin, skill, params))
+    assert res[-1].result == "failure" and "not perceived" in res[-1].reason
+    assert w.held is None
+    # a piece outside the storage area is the one taken
+    w.objects.append(Obj("assembled_piece", [0.72, -0.20], size=[0.05, 0.05, 0.10]))
+    obs = w.observe()
+    skill, params = ex._bind("put_object_in", {"object": "assembled_piece", "place": "storage_area"}, obs)
+    assert params["track_id"] == obs.objects("assembled_piece")[1].track_id
+    # shown to an operator: the stored one
+    _, params = ex._bind("show_object", {"object": "assembled_piece", "human": "verifier"}, obs)
+    assert params["track_id"] == obs.objects("assembled_piece")[0].track_id

@@ -9,6 +9,7 @@ returns the commands of this tick. Every skill has a timeout in ticks, and turns
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar
 
 import msgspec
@@ -22,18 +23,22 @@ from services.policies.types import Action, Observation, StepResult
 class SkillConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     """Geometry and timing shared by the skills (metres, ticks)."""
 
-    approach_height: float = 0.12  # pre-grasp height of the tool above the object's top
+    approach_height: float = 0.06  # pre-grasp / pre-place height of the tool above the object's top
     carry_height: float = 0.14  # tool height above the highest point it carries over
-    lift_height: float = 0.14  # lift after a grasp, above the grasp point
+    lift_height: float = 0.10  # lift after a grasp, above the grasp point (the carry goes higher)
     grasp_depth: float = 0.5  # grasp the object at this fraction of its height below its top
     min_tool_z_above_table: float = 0.012  # the fingertips never go lower than this above the table
     occlusion_radius: float = 0.10  # m: an object this close (xy) to the tool may be hidden by the arm
     arrive_tol: float = 0.015  # a motion arrived when the tool is this close to its target
     phase_ticks: int = 3  # a motion that has not arrived this many ticks after its last step is accepted as is
     fine_velocity: bool = True  # fine steps as synchronized joint velocities (see Action.mode)
-    fine_step: float = 0.04  # m per tick near objects (descend, lift, lower, push, press)
+    fine_step: float = 0.12  # m: longest step per tick near objects (descend, lift, lower, press)
+    min_step: float = 0.04  # m: a step is never cut shorter than this
+    line_tol: float = 0.004  # m: largest deviation of a fine step's joint-space path from the straight line
+    free_step: float = 0.50  # m: longest step per tick in free space (approach, carry, retreat)
+    free_dip: float = 0.02  # m: a free move's path may not dip more than this below its lower end
+    tick_fill: float = 0.7  # fraction of the tick the slowest joint may need for a step at the commanded speed
     max_offset: float = 0.03  # m: largest correction of a target the arm settles short of
-    free_step: float = 0.15  # m per tick in free space (approach, carry, retreat)
     speed: float = 0.7  # fraction of the joint velocity limits
     close_ticks: int = 2  # ticks to wait for holding after closing the gripper
     grasp_retries: int = 1  # re-approach after a missed grasp
@@ -53,6 +58,19 @@ class SkillConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
             "press_object": 16, "ask_nicely": 12, "set_down": 12, "safe_pose": 4,
         }
     )
+
+
+AREAS = ("storage_area", "assembly_area", "basket")
+
+
+def in_area(obs: Observation, o: PerceivedObject) -> str:
+    """The area (storage, assembly, basket) whose footprint holds the object's centre, or ''."""
+    for a in obs.objects():
+        if a.cls in AREAS and a.track_id != o.track_id:
+            half = np.array(a.size[:2]) / 2
+            if np.all(np.abs(np.array(o.position[:2]) - np.array(a.position[:2])) <= half):
+                return a.cls
+    return ""
 
 
 class SkillError(Exception):
@@ -122,32 +140,88 @@ class Skill:
 
     def move(self, obs: Observation, pos: np.ndarray | list[float], gripper: str | None = None,
              speed: float | None = None, fine: bool = False) -> Action:
-        """Command the tool towards ``pos`` (gripper pointing down), along a straight line.
+        """Command the tool towards ``pos`` (gripper pointing down), as far as one tick allows.
 
-        The robot side moves each joint at its own rate, so a long joint-space move is a
-        curve in Cartesian space; the line is cut into steps of at most ``fine_step`` (near
-        objects) or ``free_step`` m, one per tick, each solved by IK from the current posture.
+        Fine moves (near objects) are sent as synchronized joint velocities, so the tool
+        follows the joint-space line; the step is the longest (<= ``fine_step``) whose
+        joint-space path stays within ``line_tol`` of the straight Cartesian line. Free
+        moves are position targets (each joint ramps at its own rate): the longest step
+        (<= ``free_step``) whose predicted path does not dip below its lower end. Both are
+        cut so that the slowest joint needs at most ``tick_fill`` of the tick at ``speed``.
         """
         pos = np.asarray(pos, dtype=float)
-        step = self.cfg.fine_step if fine else self.cfg.free_step
+        speed = speed or self.cfg.speed
         if self.target is None or float(np.linalg.norm(self.target - pos)) > 1e-4:
             self.target = pos
-            self.phase_budget = int(np.ceil(float(np.linalg.norm(pos - obs.tool)) / step)) + self.cfg.phase_ticks
             self._offset = np.zeros(3)
             self._same = 0
+            self.phase_budget = self.cfg.phase_ticks + 1
         d = pos - obs.tool
         n = float(np.linalg.norm(d))
-        goal = pos if n <= step else obs.tool + d / n * step
-        self._same = getattr(self, "_same", 0) + 1 if n <= step else 0
-        if self._same >= 2 and obs.tool_speed < 0.005 and n > self.cfg.arrive_tol * 0.5:
+        if n > 1e-6 and getattr(self, "_same", 0) >= 1 and obs.tool_speed < 0.005 and n > self.cfg.arrive_tol * 0.5:
             # the arm settled short of the target (sag under load, contact): aim past it
             self._offset = np.clip(self._offset + d, -self.cfg.max_offset, self.cfg.max_offset)
+        yaw = float(self.params.get("yaw", 0.0))
         seed = self.target_q if self.target_q is not None else obs.q
-        res = self.kin.ik(goal + (self._offset if n <= step else 0.0),
-                          float(self.params.get("yaw", 0.0)), seed=seed)
+        length = min(n, self.cfg.fine_step if fine else self.cfg.free_step)
+        while True:
+            whole = length >= n - 1e-9
+            goal = pos if whole else obs.tool + d / n * length
+            res = self._ik(goal + (self._offset if whole else 0.0), yaw, seed, obs.q, speed)
+            if length <= self.cfg.min_step or self._feasible(obs, res.q, goal, speed, fine):
+                break
+            length = max(self.cfg.min_step, length / 2)
+        self._same = getattr(self, "_same", 0) + 1 if whole else 0
+        if not whole:
+            self.phase_budget = self.phase_ticks + self.cfg.phase_ticks + 1
         self.target_q = res.q
-        return Action(arm=res.q, speed=speed or self.cfg.speed, gripper=gripper, tool_target=goal,
+        return Action(arm=res.q, speed=speed, gripper=gripper, tool_target=goal,
                       mode="velocity" if fine and self.cfg.fine_velocity else "position")
+
+    def _ik(self, goal: np.ndarray, yaw: float, seed: np.ndarray, q: np.ndarray, speed: float):
+        """IK for the tool at ``goal``; the parallel gripper is symmetric, so yaw + pi is the same
+        grasp: take whichever needs less joint motion from ``q`` (the wrist never spins half a turn)."""
+        rate = self.kin.velocity_limit * speed
+        try:
+            best = self.kin.ik(goal, yaw, seed=seed)
+        except IKError:
+            best = None
+        if best is not None and float(np.max(np.abs(best.q - q) / rate)) <= 0.5 * self.cfg.tick_fill:
+            return best
+        try:
+            flip = self.kin.ik(goal, yaw + math.pi, seed=seed)
+        except IKError:
+            if best is None:
+                raise
+            return best
+        if best is None or float(np.max(np.abs(flip.q - q) / rate)) < float(np.max(np.abs(best.q - q) / rate)):
+            return flip
+        return best
+
+    def _feasible(self, obs: Observation, q1: np.ndarray, goal: np.ndarray, speed: float, fine: bool) -> bool:
+        """The step to ``q1`` fits in a tick and its path is straight (fine) or does not dip (free)."""
+        q0 = obs.q
+        dq = q1 - q0
+        rate = self.kin.velocity_limit * speed
+        need = float(np.max(np.abs(dq) / rate))
+        if need > self.cfg.tick_fill:
+            return False
+        p0 = obs.tool
+        if fine:
+            seg = goal - p0
+            L2 = float(seg @ seg)
+            for s in (0.25, 0.5, 0.75):
+                p = self.kin.fk(q0 + s * dq)[0]
+                t = float(np.clip((p - p0) @ seg / L2, 0.0, 1.0)) if L2 > 0 else 0.0
+                if float(np.linalg.norm(p - (p0 + t * seg))) > self.cfg.line_tol:
+                    return False
+            return True
+        low = min(float(p0[2]), float(goal[2])) - self.cfg.free_dip
+        for t in np.linspace(0.0, need, 7)[1:-1]:  # position mode: every joint ramps at its own rate
+            q = q0 + np.sign(dq) * np.minimum(np.abs(dq), rate * t)
+            if float(self.kin.fk(q)[0][2]) < low:
+                return False
+        return True
 
     def arrived(self, obs: Observation) -> bool:
         """The current motion reached its target (or ran out of its tick budget, then accepted)."""
@@ -164,12 +238,16 @@ class Skill:
         return float(obj.position[2] - obj.size[2])
 
     def find(self, obs: Observation, cls: str, track_id: int = -1) -> PerceivedObject | None:
-        """The object by track id, else the nearest of its class."""
+        """The object by track id, else the nearest of its class outside the ``avoid_areas`` param."""
         if track_id >= 0:
             o = obs.track(track_id)
             if o is not None:
                 return o
-        return obs.nearest(cls)
+        avoid = set(self.params.get("avoid_areas") or ())
+        objs = [o for o in obs.objects(cls) if not (avoid and in_area(obs, o) in avoid)]
+        if not objs:
+            return None
+        return min(objs, key=lambda o: float(np.linalg.norm(np.array(o.position[:2]) - obs.tool[:2])))
 
     def need(self, obs: Observation, cls: str, track_id: int = -1) -> PerceivedObject:
         o = self.find(obs, cls, track_id)

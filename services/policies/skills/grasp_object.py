@@ -1,9 +1,12 @@
 """grasp_object: approach above the object, descend, close on the range sensor, lift.
 
-Phases: approach -> descend -> close -> lift. The close-gripper reflex fires when
-``sensors/range/<side>`` reports an object between the pads (or when the descent
-arrived). Success when the gripper reports holding after the lift.
-Params: ``object`` (class, default green_brick), ``track_id`` (optional).
+Phases: approach -> descend -> close -> lift, one tick each when nothing goes wrong. The
+close-gripper reflex fires when ``sensors/range/<side>`` reports an object between the
+pads (or when the descent arrived). Success when the gripper reports holding after the
+close; that tick's motion is the lift (straight up), which the robot executes whatever
+runs next.
+Params: ``object`` (class, default green_brick), ``track_id`` (optional), ``avoid_areas``
+(optional: when the track is lost, never take one lying in these areas).
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ class GraspObject(Skill):
         self.retries = 0
 
     def atomic(self) -> bool:
-        return self.phase in ("close", "lift")
+        return self.phase == "close"
 
     def _update_object(self, obs: Observation, required: bool) -> None:
         """Re-aim at the object, but only while the arm does not hide it from the ceiling camera."""
@@ -82,11 +85,11 @@ class GraspObject(Skill):
                                     if obs.between_pads else "descent arrived")
             return self.running(self.move(obs, self.grasp_point(), gripper="open", fine=True))
         if self.phase == "close":
-            if obs.holding:
+            if obs.holding:  # the grasp is done: the lift is this tick's motion, and it completes
                 self.held = {"cls": self.cls, "size": self.obj_size, "track_id": self.track_id}
                 self.set_phase("lift")
                 lift = self.grasp_point() + np.array([0, 0, self.cfg.lift_height])
-                return self.running(self.move(obs, lift, gripper="close", fine=True))
+                return self.success(self.move(obs, lift, gripper="close", fine=True), f"holding {self.cls}")
             if self.phase_ticks >= self.cfg.close_ticks:
                 if self.retries < self.cfg.grasp_retries:
                     self.retries += 1
@@ -101,13 +104,6 @@ class GraspObject(Skill):
                 self.set_phase("approach")
                 return self.running(self.move(obs, self.above(), gripper="open"))
             return self.running(self.move(obs, self.clear_point(obs), gripper="open"))
-        if self.phase == "lift":
-            lift = self.grasp_point() + np.array([0, 0, self.cfg.lift_height])
-            if not obs.holding:
-                return self.failure(self.hold(obs, gripper="open"), "dropped the object while lifting")
-            if self.arrived(obs):
-                return self.success(self.hold(obs, gripper="close"), f"holding {self.cls}")
-            return self.running(self.move(obs, lift, gripper="close", fine=True))
         return self.failure(self.hold(obs), f"unknown phase {self.phase}")
 
 
@@ -122,8 +118,9 @@ class GraspFirstSkill(Skill):
     def start_grasp(self, cls: str) -> None:
         """Grasp ``cls`` (and the params' ``track_id``) as phase ``grasp``; its ticks add to ours."""
         gp = {"object": cls}
-        if "track_id" in self.params:
-            gp["track_id"] = self.params["track_id"]
+        for k in ("track_id", "avoid_areas"):
+            if k in self.params:
+                gp[k] = self.params[k]
         self.sub = GraspObject(self.kin, self.cfg, gp)
         self.timeout += self.sub.timeout
         self.set_phase("grasp")

@@ -1,8 +1,9 @@
 """press_object: press an object (the button) with the closed gripper.
 
-Phases: above -> press (the tool ``press_depth`` below the button's top) -> dwell
-(one tick) -> up. Success when the press reached its depth and the arm is back up;
-the reason says how the light changed. Params: ``object`` (default button).
+Phases: above -> press (the tool ``press_depth`` below the button's top) -> up, one tick
+each when nothing goes wrong. Success when the press reached its depth (that tick's
+motion is the way back up); the reason says how the light changed (the light may change
+a tick later). Params: ``object`` (default button).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ class PressObject(Skill):
         self.min_z = 1e9
 
     def atomic(self) -> bool:
-        return self.phase in ("press", "dwell")
+        return self.phase == "press"
 
     def _above(self) -> np.ndarray:
         return self.pos + np.array([0, 0, self.cfg.approach_height])
@@ -50,19 +51,14 @@ class PressObject(Skill):
         if self.phase == "press":
             self.min_z = min(self.min_z, float(obs.tool[2]))
             if self.arrived(obs) or obs.tool[2] <= self.pos[2] + 0.004:
-                self.set_phase("dwell")
-                return self.running(self.hold(obs, "close"))
-            return self.running(self.move(obs, self._down(), "close", speed=0.4, fine=True))
-        if self.phase == "dwell":
-            self.min_z = min(self.min_z, float(obs.tool[2]))
-            self.set_phase("up")
-            return self.running(self.move(obs, self._above(), "close", fine=True))
-        if self.phase == "up":
-            if self.arrived(obs):
+                # the press is done: the way up is this tick's motion
                 if self.min_z > self.pos[2] + 0.01:
-                    return self.failure(self.hold(obs), f"press did not reach the {self.cls} "
+                    return self.failure(self.move(obs, self._above(), "close", fine=True),
+                                        f"press did not reach the {self.cls} "
                                         f"({(self.min_z - self.pos[2]) * 100:.1f} cm above its top)")
+                self.set_phase("up")
                 dl = obs.scalar("light") - self.light0
-                return self.success(self.hold(obs), f"pressed {self.cls}; light {dl:+.2f}")
-            return self.running(self.move(obs, self._above(), "close"))
+                return self.success(self.move(obs, self._above(), "close", fine=True),
+                                    f"pressed {self.cls}; light {dl:+.2f}")
+            return self.running(self.move(obs, self._down(), "close", speed=0.4, fine=True))
         return self.failure(self.hold(obs), f"unknown phase {self.phase}")

@@ -53,6 +53,7 @@ class PushObject(Skill):
         self.table_z = float(o.position[2] - o.size[2])
         self.radius = max(float(o.size[0]), float(o.size[1])) / 2
         self.push_z = self.table_z + min(self.cfg.push_height, 0.5 * float(o.size[2]))
+        self.above_z = self.table_z + float(o.size[2]) + self.cfg.approach_height  # over the object's top
         self.cursor = p - self.u * (self.radius + self.cfg.push_clearance)
         self.end = dest - self.u * (self.radius + self.cfg.push_contact)
 
@@ -63,12 +64,12 @@ class PushObject(Skill):
         if self.phase == "start":
             self._plan(obs)
             self.set_phase("above")
-            return self.running(self.move(obs, self._pt(self.cursor, self.push_z + self.cfg.approach_height), "close"))
+            return self.running(self.move(obs, self._pt(self.cursor, self.above_z), "close"))
         if self.phase == "above":
             if self.arrived(obs):
                 self.set_phase("down")
                 return self.running(self.move(obs, self._pt(self.cursor, self.push_z), "close", fine=True))
-            return self.running(self.move(obs, self._pt(self.cursor, self.push_z + self.cfg.approach_height), "close"))
+            return self.running(self.move(obs, self._pt(self.cursor, self.above_z), "close"))
         if self.phase == "down":
             if self.arrived(obs):
                 self.set_phase("push")
@@ -78,7 +79,7 @@ class PushObject(Skill):
             left = float(np.dot(self.end - self.cursor, self.u))
             if left <= 1e-3 and self.arrived(obs):
                 self.set_phase("retreat")
-                self._up = self._pt(self.cursor, self.push_z + self.cfg.approach_height)  # straight up
+                self._up = self._pt(self.cursor, self.above_z)  # straight up
                 return self.running(self.move(obs, self._up, "close", fine=True))
             if self.target is None or self.arrived(obs):
                 self.cursor = self.cursor + self.u * min(self.cfg.push_step, max(left, 0.0))

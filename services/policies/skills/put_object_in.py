@@ -3,7 +3,9 @@
 Places: ``assembly_area``, ``storage_area``, ``basket`` (flat areas or a container:
 the piece is released above their top), or ``green_brick`` (on top of the green brick,
 the one nearest the assembly area). In an area the release spot is the free point
-farthest from the pieces already there. Phases: carry -> lower -> release -> retreat.
+farthest from the pieces already there. Phases: carry -> lower -> release -> retreat, one
+tick each when nothing goes wrong; success once the gripper no longer holds the piece
+(that tick's motion is the retreat straight up).
 Params: ``place`` (class), ``held_height`` (m, default from the grasp or 0.05), ``object``
 (class, optional: with an empty gripper, grasp it first, as show_object does).
 """
@@ -104,12 +106,8 @@ class PutObjectIn(GraspFirstSkill):
                 return self.running(self.hold(obs, gripper="open"))
             if obs.holding:
                 return self.failure(self.hold(obs, "open"), "gripper did not release")
+            # released: the retreat straight up is this tick's motion
             self.set_phase("retreat")
             up = self.release_point() + np.array([0, 0, self.cfg.approach_height])
-            self._up = up
-            return self.running(self.move(obs, up, gripper="open", fine=True))
-        if self.phase == "retreat":
-            if self.arrived(obs):
-                return self.success(self.hold(obs, "open"), f"put in {self.place}")
-            return self.running(self.move(obs, self._up, gripper="open"))
+            return self.success(self.move(obs, up, gripper="open", fine=True), f"put in {self.place}")
         raise SkillError(f"unknown phase {self.phase}")

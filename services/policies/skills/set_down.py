@@ -34,13 +34,11 @@ class SetDown(Skill):
                 return self.running(self.hold(obs, "open"))
             return self.running(self.move(obs, self._down, "close", fine=True))
         if self.phase == "release":
-            self._up = obs.tool + np.array([0, 0, self.cfg.approach_height])
-            self.set_phase("retreat")
-            return self.running(self.move(obs, self._up, "open"))
-        if self.phase == "retreat":
-            if self.arrived(obs):
-                return self.success(self.hold(obs, "open"), "set down")
-            return self.running(self.move(obs, self._up, "open"))
+            if obs.holding and self.phase_ticks <= self.cfg.close_ticks:
+                return self.running(self.hold(obs, "open"))
+            self.set_phase("retreat")  # released: the way up is this tick's motion
+            up = obs.tool + np.array([0, 0, self.cfg.approach_height])
+            return self.success(self.move(obs, up, "open", fine=True), "set down")
         return self.failure(self.hold(obs), f"unknown phase {self.phase}")
 
 
