@@ -16,7 +16,9 @@ once, so it counts from the next step, and written to LTM, so it survives a rest
    G9, G11 and G8 in Fig. 8) only the deepest (G8) gets the edge: its ancestors reach A
    through it. Goals that only serve ``exclude_drives`` (G1 and G2 are reached all the time
    by exploration and a surprised world model) are never taken as A, except virtual goals
-   (stepping stones, section 3.3).
+   (stepping stones, section 3.3). An unlocking in a step where the robot's own body state
+   changed (``self_vars``: it put a piece down, grasped one) is its own doing and teaches
+   nothing (an operator who happened to arrive then did not free the gripper).
 2. Goals for a drive. When a drive of a kind in ``goal_drive_kinds`` is reduced while the
    robot was not pursuing a goal of that drive and no goal of that drive was reached in the
    last ``explain_window`` steps, the change of the percept that came with the reduction
@@ -49,6 +51,11 @@ class LearningConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     # goals serving only these drives are never taken as A: G1 (novelty) and G2 (effectance)
     # are reached all the time by exploration and a surprised world model
     exclude_drives: list[str] = msgspec.field(default_factory=lambda: ["novelty", "effectance"])
+    # the robot's own body state: an unlocking that comes with a change of one of these (the
+    # robot put a piece down, grasped one) is its own doing and teaches nothing about A
+    self_vars: list[str] = msgspec.field(
+        default_factory=lambda: ["holding", "gripper_free", "piece_in_gripper", "assembled_in_gripper"]
+    )
     goals: bool = True  # rule 2
     goal_drive_kinds: list[str] = msgspec.field(default_factory=lambda: ["operational"])
     explain_window: int = 3  # a goal of the drive reached this recently explains a reduction
@@ -105,6 +112,16 @@ class Learner:
         self._blocked = np.where(view.ok, 0, self._blocked + 1)
         return before
 
+    def _self_caused(self, env: Mapping[str, Any], prev: Mapping[str, Any] | None) -> bool:
+        """Did the robot's own body state change in this step (``self_vars``)?"""
+        if prev is None:
+            return False
+        for v in self.cfg.self_vars:
+            a, b = prev.get(v), env.get(v)
+            if isinstance(a, int | float) and isinstance(b, int | float) and abs(a - b) > 0.5:
+                return True
+        return False
+
     def _serves_only_excluded(self, graph: DriveGoalGraph, gid: str) -> bool:
         node = graph.goals.get(gid)
         if node is None or node.goal.origin == "virtual":
@@ -133,7 +150,7 @@ class Learner:
         while self.recent and self.recent[0][0] < tick - max(w, self.cfg.explain_window):
             self.recent.popleft()
         blocked = self._blocked_before(view)
-        if self.cfg.subgoals:
+        if self.cfg.subgoals and not self._self_caused(env, prev):
             out += self._subgoals(tick, graph, view, selected_before, blocked)
         if self.cfg.goals and prev is not None:
             out += self._goals(tick, graph, reduced, selected_before, env, prev)

@@ -76,9 +76,9 @@ class SupplySpec(_S, kw_only=True):
     max_bricks: int = 24  # bricks of each colour that can exist at once
     helper_refill: int = 2  # pairs of bricks the helper brings when asked
     # what the bricks_run_out event does: "stop" only stops the supply (loose bricks stay and
-    # can be used); "clear" also takes away every loose brick outside the assembly area (the
-    # stock is used up: nothing is left to assemble until the helper brings more; a brick
-    # already in the assembly area or in the gripper stays)
+    # can be used); "clear" also takes away every loose brick not in the gripper (the stock is
+    # used up: nothing is left to assemble until the helper brings more; a brick left in the
+    # assembly area would otherwise wait for its pair forever)
     run_out: Literal["stop", "clear"] = "clear"
 
 

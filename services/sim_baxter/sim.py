@@ -275,12 +275,9 @@ class Sim:
             self.bricks_exhausted = True
             taken = 0
             if self.sc.supply.run_out == "clear":  # the stock is used up (scenario.SupplySpec)
-                held = self.held_names()
-                keep = set(self.pieces.in_area("assembly_area", held))
-                for name in self.pieces.loose(held):
-                    if name not in keep:
-                        self.world.remove(name)
-                        taken += 1
+                for name in self.pieces.loose(self.held_names()):
+                    self.world.remove(name)
+                    taken += 1
             self.event("bricks_ran_out", taken=float(taken))
         elif kind == "light_off":
             self.light.off()
