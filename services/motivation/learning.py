@@ -16,9 +16,10 @@ once, so it counts from the next step, and written to LTM, so it survives a rest
    G9, G11 and G8 in Fig. 8) only the deepest (G8) gets the edge: its ancestors reach A
    through it. Goals that only serve ``exclude_drives`` (G1 and G2 are reached all the time
    by exploration and a surprised world model) are never taken as A, except virtual goals
-   (stepping stones, section 3.3). An unlocking in a step where the robot's own body state
-   changed (``self_vars``: it put a piece down, grasped one) is its own doing and teaches
-   nothing (an operator who happened to arrive then did not free the gripper).
+   (stepping stones, section 3.3). An unlocking within ``self_window`` steps of a change of
+   the robot's own body state (``self_vars``: it put a piece down, grasped one) is its own
+   doing and teaches nothing (an operator who happened to arrive then did not free the
+   gripper).
 2. Goals for a drive. When a drive of a kind in ``goal_drive_kinds`` is reduced while the
    robot was not pursuing a goal of that drive and no goal of that drive was reached in the
    last ``explain_window`` steps, the change of the percept that came with the reduction
@@ -56,6 +57,7 @@ class LearningConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     self_vars: list[str] = msgspec.field(
         default_factory=lambda: ["holding", "gripper_free", "piece_in_gripper", "assembled_in_gripper"]
     )
+    self_window: int = 3  # ...in this step or the previous ones (perception lags a step or two)
     goals: bool = True  # rule 2
     goal_drive_kinds: list[str] = msgspec.field(default_factory=lambda: ["operational"])
     explain_window: int = 3  # a goal of the drive reached this recently explains a reduction
@@ -89,6 +91,7 @@ class Learner:
         self.next_id = 1
         self._ids: list[str] | None = None
         self._blocked = np.zeros(0, dtype=np.int64)  # consecutive steps with the context false
+        self.last_self_change = -(10**9)  # tick of the last change of the robot's body state
 
     def adopt(self, goals: list[Goal]) -> None:
         p = self.cfg.id_prefix
@@ -98,6 +101,7 @@ class Learner:
 
     def reset(self) -> None:
         self.recent.clear()
+        self.last_self_change = -(10**9)
         self._ids = None
         self._blocked = np.zeros(0, dtype=np.int64)
 
@@ -112,7 +116,7 @@ class Learner:
         self._blocked = np.where(view.ok, 0, self._blocked + 1)
         return before
 
-    def _self_caused(self, env: Mapping[str, Any], prev: Mapping[str, Any] | None) -> bool:
+    def _self_changed(self, env: Mapping[str, Any], prev: Mapping[str, Any] | None) -> bool:
         """Did the robot's own body state change in this step (``self_vars``)?"""
         if prev is None:
             return False
@@ -150,7 +154,9 @@ class Learner:
         while self.recent and self.recent[0][0] < tick - max(w, self.cfg.explain_window):
             self.recent.popleft()
         blocked = self._blocked_before(view)
-        if self.cfg.subgoals and not self._self_caused(env, prev):
+        if self._self_changed(env, prev):
+            self.last_self_change = tick
+        if self.cfg.subgoals and tick - self.last_self_change > self.cfg.self_window:
             out += self._subgoals(tick, graph, view, selected_before, blocked)
         if self.cfg.goals and prev is not None:
             out += self._goals(tick, graph, reduced, selected_before, env, prev)

@@ -343,11 +343,13 @@ def test_selection_rule_is_validated():
 def test_an_operator_arriving_while_the_robot_frees_its_gripper_teaches_nothing():
     """G8 blocked by a full gripper; the verifier arrives (G3) on the step the robot puts
     the piece down: the robot's own body change explains the unlocking, no G8 -> G3."""
-    r = Runner(motivation())
-    r.steps(2)
-    r.steps(4, holding=1.0, gripper_free=0.0, piece_in_gripper=1.0)  # G8 blocked: holding
-    res = r.step(holding=0.0, gripper_free=1.0, piece_in_gripper=0.0, human_present=1.0,
-                 verifier_present=1.0)
-    assert any(e.kind == "goal_achieved" and e.goal_id == "G3" for e in res.events)
-    assert not [e for e in res.events if e.kind == "edge_learned"]
-    assert ("G8", "G3") not in r.m.graph.edges
+    for self_vars, learned in ((None, False), ([], True)):  # [] : the rule off
+        kw = {} if self_vars is None else {"learning": {"self_vars": self_vars}}
+        r = Runner(motivation(selection="drive_first", **kw))
+        r.steps(2)
+        # G8 blocked by the held piece; the robot is after the light switch (G4)
+        r.steps(4, holding=1.0, gripper_free=0.0, piece_in_gripper=1.0, light=0.2)
+        r.step(holding=0.0, gripper_free=1.0, piece_in_gripper=0.0, brick_to_assemble=0.0)
+        res = r.step(human_present=1.0, verifier_present=1.0, brick_to_assemble=1.0)
+        assert any(e.kind == "goal_achieved" and e.goal_id == "G3" for e in res.events)
+        assert (("G8", "G3") in r.m.graph.edges) == learned, self_vars
