@@ -27,6 +27,10 @@ class PressObject(Skill):
     def atomic(self) -> bool:
         return self.phase == "press"
 
+    def _grip(self, obs: Observation) -> str | None:
+        """Close the fingers on the way, but not around something (a piece just released)."""
+        return None if obs.between_pads else "close"
+
     def _above(self) -> np.ndarray:
         return self.pos + np.array([0, 0, self.cfg.approach_height])
 
@@ -39,7 +43,7 @@ class PressObject(Skill):
             self.pos = np.array(o.position, dtype=float)
             self.light0 = obs.scalar("light")
             self.set_phase("above")
-            return self.running(self.move(obs, self._above(), "close"))
+            return self.running(self.move(obs, self._above(), self._grip(obs)))
         if self.phase == "above":
             o = self.find(obs, self.cls)
             if o is not None and float(np.linalg.norm(obs.tool[:2] - np.array(o.position[:2]))) > self.cfg.occlusion_radius:
@@ -47,7 +51,7 @@ class PressObject(Skill):
             if self.arrived(obs):
                 self.set_phase("press")
                 return self.running(self.move(obs, self._down(), "close", speed=0.4, fine=True))
-            return self.running(self.move(obs, self._above(), "close"))
+            return self.running(self.move(obs, self._above(), self._grip(obs)))
         if self.phase == "press":
             self.min_z = min(self.min_z, float(obs.tool[2]))
             if self.arrived(obs) or obs.tool[2] <= self.pos[2] + 0.004:

@@ -64,12 +64,12 @@ class PushObject(Skill):
         if self.phase == "start":
             self._plan(obs)
             self.set_phase("above")
-            return self.running(self.move(obs, self._pt(self.cursor, self.above_z), "close"))
+            return self.running(self.move(obs, self._pt(self.cursor, self.above_z), None if obs.between_pads else "close"))
         if self.phase == "above":
             if self.arrived(obs):
                 self.set_phase("down")
                 return self.running(self.move(obs, self._pt(self.cursor, self.push_z), "close", fine=True))
-            return self.running(self.move(obs, self._pt(self.cursor, self.above_z), "close"))
+            return self.running(self.move(obs, self._pt(self.cursor, self.above_z), None if obs.between_pads else "close"))
         if self.phase == "down":
             if self.arrived(obs):
                 self.set_phase("push")

@@ -108,6 +108,7 @@ class PutObjectIn(GraspFirstSkill):
                 return self.failure(self.hold(obs, "open"), "gripper did not release")
             # released: the retreat straight up is this tick's motion
             self.set_phase("retreat")
-            up = self.release_point() + np.array([0, 0, self.cfg.approach_height])
+            # the fingertips clear the piece's top by approach_height
+            up = self.release_point() + np.array([0, 0, self.held_height / 2 + self.cfg.approach_height])
             return self.success(self.move(obs, up, gripper="open", fine=True), f"put in {self.place}")
         raise SkillError(f"unknown phase {self.phase}")

@@ -37,7 +37,7 @@ class SetDown(Skill):
             if obs.holding and self.phase_ticks <= self.cfg.close_ticks:
                 return self.running(self.hold(obs, "open"))
             self.set_phase("retreat")  # released: the way up is this tick's motion
-            up = obs.tool + np.array([0, 0, self.cfg.approach_height])
+            up = obs.tool + np.array([0, 0, h / 2 + self.cfg.approach_height])  # clear of the piece's top
             return self.success(self.move(obs, up, "open", fine=True), "set down")
         return self.failure(self.hold(obs), f"unknown phase {self.phase}")
 
