@@ -14,8 +14,8 @@ manages virtual goals (sections 3.2 and 4.2):
   one step late, at percept k while processing k+1 (deterministic in lockstep and replay).
 * virtual goal: created at that point, with a predicate that describes the region of percept
   space where the effect happened (the detector's ``region`` templates filled with the
-  values of that percept, e.g. ``(moved_class == 'orange_brick') and (objects_moved >
-  0.02)``), origin ``virtual``, linked effectance -> goal. Its activation is the effectance
+  values of that percept, e.g. ``(delta(holding) > 0.5) and (near_class ==
+  'green_brick')``), origin ``virtual``, linked effectance -> goal. Its activation is the effectance
   drive's weighted value (high while the effect is unpredicted). No new goal is made where
   an active virtual goal of the same kind (push, grasp) already holds.
 * interest: the world-model error related to the goal: the error that created it, then
@@ -66,9 +66,10 @@ def _default_effects() -> list[EffectSpec]:
             # an object moved more than 2 cm while the gripper was near it (within 15 cm at
             # the percept before: at 1 percept/s the moment of contact itself is rarely seen)
             when="objects_moved > 0.02 and moved_gripper_distance < 0.15",
-            # the point to reach again: this kind of object moving (Fig. 7-left is the utility
-            # model the executive learns for it over distance and gripper speed)
-            region=["moved_class == '{moved_class}'", "objects_moved > 0.02"],
+            # the point to reach again: an object pushed (moved near the gripper, not carried
+            # by it); Fig. 7-left is the utility model the executive learns for it over
+            # distance and gripper speed, practised on the object first pushed
+            region=["objects_moved > 0.02", "moved_gripper_distance < 0.15", "holding < 0.5"],
             target={"object": "{moved_class}", "effect": "push"},
         ),
         EffectSpec(

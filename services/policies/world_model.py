@@ -14,15 +14,17 @@ was unpredicted" and ~0 "the change was predicted", whatever the variable's unit
 
     e_i = max(0, |pred_i - actual_i| - floor_i) / scale_i        e = min(1, max_i e_i)
 
-over the variables perceived on both sides. ``floor_i`` is the perception noise (1.2 cm
-for positions, 0.1 for the binary sensors); ``scale_i`` is the typical size of a real
-change of that variable, learned on-line (a running mean of the changes larger than
-``3 floor_i``; it starts at 3 cm for positions, 0.9 for binaries). e is published as
-WorldModelError.
+over the variables perceived on both sides. ``floor_i`` is the perception noise for
+positions (1.2 cm); for the binary sensors (holding, object_between_pads) the prediction is
+clipped to [0, 1] and is right when within 0.35 of the value (the right side of 0.5).
+``scale_i`` is the typical size of a real change of that variable, learned on-line (a
+running mean of the changes larger than ``3 floor_i``; it starts at 3 cm for positions,
+0.65 for binaries). e is published as WorldModelError.
 
-Training: SGD on minibatches replayed from the robot's own transitions; half of each batch
-comes from the transitions that were surprising when they happened (e > ``surprise``),
-because effects are rare among the steps and would otherwise be averaged away.
+Training: SGD on minibatches replayed from the robot's own transitions; a third of each
+batch comes from the transitions that were surprising when they happened (e >
+``surprise``), because effects are rare among the steps and would otherwise be averaged
+away.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ TOOL_CENTRE = np.array([0.65, -0.20, -0.10])  # m, middle of the workspace (inpu
 
 class WorldModel:
     def __init__(self, model_id: str = "wm_policies", classes: tuple[str, ...] = TRACKED,
-                 pos_scale: float = 0.03, pos_floor: float = 0.012, bin_floor: float = 0.1,
+                 pos_scale: float = 0.03, pos_floor: float = 0.012, bin_floor: float = 0.35,
                  lr: float = 0.05, surprise: float = 0.3, seed: int = 0) -> None:
         torch.manual_seed(seed)
         self.id = model_id
@@ -98,6 +100,8 @@ class WorldModel:
         """Normalized error in [0, 1] (module docstring)."""
         if not np.any(valid):
             return 0.0
+        pred = pred.copy()
+        pred[:2] = np.clip(pred[:2], 0.0, 1.0)  # the binary sensors
         e = np.maximum(0.0, np.abs(pred - actual) - self.floor) / self.scale
         return float(min(1.0, np.max(e[valid])))
 
@@ -123,7 +127,7 @@ class WorldModel:
         for _ in range(steps):
             b = [data[self._rng.randrange(len(data))] for _ in range(min(16, len(data)))]
             if rare:
-                b += [rare[self._rng.randrange(len(rare))] for _ in range(min(16, len(data)))]
+                b += [rare[self._rng.randrange(len(rare))] for _ in range(min(8, len(data)))]
             bx = torch.tensor(np.array([t[0] for t in b]), dtype=torch.float32)
             by = torch.tensor(np.array([t[1] for t in b]), dtype=torch.float32)
             bm = torch.tensor(np.array([t[2] for t in b]), dtype=torch.float32)

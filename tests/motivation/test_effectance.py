@@ -25,7 +25,7 @@ def reach_often(eff: Effectance, gid: str, reach_error: float, other_error: floa
 def test_reaches_the_world_model_did_not_predict_keep_the_goal():
     eff = Effectance(EffectanceConfig(retire_reaches=5))
     g = eff.detect(1, PUSH, None, 0.9)
-    assert g is not None and g.predicate == "(moved_class == 'orange_brick') and (objects_moved > 0.02)"
+    assert g is not None and g.predicate == "(objects_moved > 0.02) and (moved_gripper_distance < 0.15) and (holding < 0.5)"
     # reached 14 times, but each push surprised the world model (the steps between did not)
     assert reach_often(eff, g.id, reach_error=0.8, other_error=0.0) == []
     assert g.id in eff.active and eff.virtual_error() > 0.5

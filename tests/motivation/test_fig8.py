@@ -197,7 +197,7 @@ def test_virtual_goal_created_on_an_unpredicted_push_and_retired_once_mastered()
     vid = created[0].goal_id
     vg = m.graph.goals[vid].goal
     assert vg.origin == "virtual" and vg.created_tick == 1
-    assert vg.predicate == "(moved_class == 'orange_brick') and (objects_moved > 0.02)"
+    assert vg.predicate == "(objects_moved > 0.02) and (moved_gripper_distance < 0.15) and (holding < 0.5)"
     assert vg.target == {"object": "orange_brick", "effect": "push"}
     assert ("effectance", vid) in m.graph.edges
     assert any(getattr(op, "goal", None) == vg for op in res.writes)
@@ -221,7 +221,7 @@ def test_virtual_goal_created_on_an_unpredicted_push_and_retired_once_mastered()
         res = m.step(_obj_percept(tick, x, 0.0, 0.3))  # moved: reached
         retired += [e for e in res.events if e.kind == "virtual_goal_retired"]
         m.effectance.on_error(wm(tick, 0.02))
-        res = m.step(_obj_percept(tick + 1, x, 0.0, 0.3))
+        res = m.step(_obj_percept(tick + 1, x, 0.0, 0.02))  # the gripper back at the brick
         retired += [e for e in res.events if e.kind == "virtual_goal_retired"]
         tick += 2
     assert [e.goal_id for e in retired] == [vid]
