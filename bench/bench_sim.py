@@ -1,12 +1,13 @@
 """sim_baxter benchmark: real-time factor with both cameras at contract rates, cost of a
-rendered frame (fast vs full), physics cost, where a tick's time goes.
+rendered frame (before the RTF work, fast, full), physics cost, where a tick's time goes.
 
     python bench/bench_sim.py [--blocks 5] [--ticks 4] [--scenario operational]
 
 Runs the simulator in-process (services/sim_baxter/sim.py, no bus) exactly as the service
-does per tick: 10 sensor periods of 24 physics steps with proprioception encoded, the
+does per tick: 10 sensor periods of physics_hz / 10 physics steps with proprioception encoded, the
 scenario logic, both cameras rendered and encoded, ground truth encoded. Figures of the
-two render modes are measured side by side in one run.
+variants (``before``: 240 Hz physics, the floor drawn in the ceiling frame; ``fast`` and
+``full``: the defaults in each render mode) are measured side by side in one run.
 """
 
 from __future__ import annotations
@@ -91,11 +92,18 @@ def main() -> None:
     print(f"# bench_sim: scenario {sc.name}, 320x240 cameras, {args.blocks} interleaved blocks per mode "
           f"({args.ticks} ticks, {args.frames} frames each); CPU ms of this process (wall for the RTF); "
           f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    variants = {  # label -> config; "before": the simulator's settings before the RTF work
+        "before": SimConfig(scenario=args.scenario, render="fast", physics_hz=240, cull_unseen=False),
+        "fast": SimConfig(scenario=args.scenario, render="fast"),
+        "full": SimConfig(scenario=args.scenario, render="full"),
+    }
     sims, load = {}, {}
-    for render in ("fast", "full"):
+    for label, cfg in variants.items():
         t0 = time.perf_counter()
-        sims[render] = Sim(SimConfig(scenario=args.scenario, render=render), sc)
-        load[render] = time.perf_counter() - t0
+        sims[label] = Sim(cfg, sc)
+        load[label] = time.perf_counter() - t0
+    for label, cfg in variants.items():
+        print(f"#   {label}: render {cfg.render}, physics {cfg.physics_hz} Hz, cull_unseen {cfg.cull_unseen}")
     res: dict[str, dict[str, list[float]]] = {m: {} for m in sims}
     for _ in range(args.blocks):
         for render, sim in sims.items():
@@ -106,16 +114,15 @@ def main() -> None:
             for k, v in run_ticks(sim, args.ticks).items():
                 r.setdefault(f"per tick: {k} (ms)", []).append(v * 1000)
     med = {m: {k: statistics.median(v) for k, v in r.items()} for m, r in res.items()}
-    print(f"{'':36s}{'fast':>10s}{'full':>10s}{'full/fast':>11s}")
-    print(f"{'world build + URDF load (s, wall)':36s}{load['fast']:10.2f}{load['full']:10.2f}"
-          f"{load['full'] / load['fast']:11.1f}")
+    labels = list(sims)
+    print(f"{'':36s}" + "".join(f"{n:>10s}" for n in labels) + f"{'fast/before':>12s}")
+    print(f"{'world build + URDF load (s, wall)':36s}" + "".join(f"{load[n]:10.2f}" for n in labels))
     for k in med["fast"]:
-        f, u = med["fast"][k], med["full"][k]
-        print(f"{k:36s}{f:10.1f}{u:10.1f}{u / f if f else 0:11.2f}")
+        b, f = med["before"][k], med["fast"][k]
+        print(f"{k:36s}" + "".join(f"{med[n][k]:10.1f}" for n in labels) + f"{f / b if b else 0:12.2f}")
     period = SimConfig().tick_period
     for label, key in (("real-time factor, CPU", "per tick: tick (ms)"), ("real-time factor, wall", "per tick: wall (ms)")):
-        f, u = med["fast"][key], med["full"][key]
-        print(f"{label:36s}{period * 1000 / f:10.2f}{period * 1000 / u:10.2f}")
+        print(f"{label:36s}" + "".join(f"{period * 1000 / med[n][key]:10.2f}" for n in labels))
     for sim in sims.values():
         sim.close()
 

@@ -1,17 +1,24 @@
 """Whole-stack speed: the operational experiment's real-time factor and where the CPU goes.
 
 Runs `motive run operational` (the real stack under supervisord, lockstep) for --steps
-ticks, then reads every service's CPU time from /proc before the stack stops. Prints the
-real-time factor (robot seconds per wall second; a tick is 1 s of robot time) and the CPU
-seconds per tick of each process, side by side.
+ticks per variant, then reads every service's CPU time from /proc before the stack stops.
+Prints, per variant, the real-time factor (robot seconds per wall second; a tick is 1 s of
+robot time) with and without start-up, and the CPU milliseconds per tick of each process.
+Variants (alternated, --rounds times each, so machine load hits them alike):
 
-    python bench/bench_stack.py [--steps 100] [--record]
+- ``before``: the simulator as it was (``physics_hz=240``, ``cull_unseen=false``: the floor
+  drawn in the ceiling frame);
+- ``after``: the defaults.
+
+    python bench/bench_stack.py [--steps 100] [--rounds 1] [--variants before,after] [--record]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import re
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -24,6 +31,12 @@ from experiments.cli import EXPERIMENTS  # noqa: E402
 from experiments.runner import load_experiment, run_experiment  # noqa: E402
 
 TICKS = os.sysconf("SC_CLK_TCK")
+VARIANTS: dict[str, list[str]] = {
+    "before": ["physics_hz=240", "cull_unseen=false"],
+    "after": [],
+}
+# the simulator's pace log (services/sim_baxter/service.py)
+PACE = re.compile(r"([0-9.]+) s wall per tick over the last (\d+) ")
 
 
 def cpu_seconds(pid: int) -> float:
@@ -39,42 +52,85 @@ def rss_mib(pid: int) -> float:
     return 0.0
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=100)
-    ap.add_argument("--record", action="store_true", help="also run the recorder")
-    args = ap.parse_args()
+def steady_rtf(log: Path) -> float:
+    """Robot s per wall s after tick 0 (start-up excluded), from the simulator's pace log."""
+    n = span = 0.0
+    for m in PACE.finditer(log.read_text(errors="replace") if log.exists() else ""):
+        span += float(m.group(1)) * int(m.group(2))
+        n += int(m.group(2))
+    return n / span if span else float("nan")
+
+
+def run_once(steps: int, record: bool, sets: list[str]) -> dict:
     exp = load_experiment(EXPERIMENTS["operational"])
-    exp.record = args.record
+    exp.record = record
     usage: dict[str, tuple[float, float]] = {}
+    out: dict = {}
 
     def sample(run_dir: Path) -> None:
-        out = subprocess.run(
+        status = subprocess.run(
             [sys.executable, "-m", "supervisor.supervisorctl", "-c", str(run_dir / "supervisord.conf"),
              "status"], capture_output=True, text=True, timeout=30).stdout
-        for line in out.splitlines():
+        for line in status.splitlines():
             parts = line.split()
             if "pid" in parts:
                 pid = int(parts[parts.index("pid") + 1].rstrip(","))
                 usage[parts[0]] = (cpu_seconds(pid), rss_mib(pid))
+        out["steady"] = steady_rtf(run_dir / "logs" / "sim_baxter.log")
 
     with tempfile.TemporaryDirectory() as tmp:
-        result = run_experiment(exp, Path(tmp) / "bench", seed=1, progress=False,
-                                steps=args.steps, before_stop=sample)
-    steps = max(1, result.steps_done)
-    print(f"operational run, {steps} steps (1 s of robot time each), lockstep, "
-          f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}")
-    print(f"wall {result.wall_seconds:.1f} s including start-up; "
-          f"real-time factor {result.rtf:.2f} (target >= 10)")
-    total_cpu = sum(c for c, _ in usage.values())
-    total_rss = sum(r for _, r in usage.values())
-    print(f"{'process':<14} {'CPU s':>8} {'CPU ms/tick':>12} {'share':>7} {'RSS MiB':>8}")
-    for name, (cpu, rss) in sorted(usage.items(), key=lambda kv: -kv[1][0]):
-        print(f"{name:<14} {cpu:>8.1f} {1000 * cpu / steps:>12.1f} "
-              f"{cpu / total_cpu:>7.1%} {rss:>8.0f}")
-    print(f"{'all':<14} {total_cpu:>8.1f} {1000 * total_cpu / steps:>12.1f} {'':>7} {total_rss:>8.0f}")
-    print(f"CPU-bound real-time factor on 2 cores if perfectly parallel: "
-          f"{2 * steps / total_cpu:.1f}; serial (lockstep): {steps / total_cpu:.1f}")
+        result = run_experiment(exp, Path(tmp) / "bench", seed=1, progress=False, steps=steps,
+                                service_sets={"sim_baxter": sets}, before_stop=sample)
+    out.update(steps=max(1, result.steps_done), wall=result.wall_seconds, rtf=result.rtf, usage=usage,
+               load=os.getloadavg()[0])
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=100)
+    ap.add_argument("--rounds", type=int, default=1, help="runs per variant (alternated)")
+    ap.add_argument("--variants", default="before,after", help=f"comma-separated, of {sorted(VARIANTS)}")
+    ap.add_argument("--record", action="store_true", help="also run the recorder")
+    args = ap.parse_args()
+    names = [v for v in args.variants.split(",") if v]
+    unknown = set(names) - set(VARIANTS)
+    if unknown:
+        ap.error(f"unknown variants {sorted(unknown)}")
+    runs: dict[str, list[dict]] = {n: [] for n in names}
+    for _ in range(args.rounds):
+        for n in names:
+            runs[n].append(run_once(args.steps, args.record, VARIANTS[n]))
+    print(f"operational run, {args.steps} steps (1 s of robot time each), lockstep, "
+          f"{os.cpu_count()} cores; {args.rounds} run(s) per variant, medians")
+    procs = sorted({p for rs in runs.values() for r in rs for p in r["usage"]})
+    med = {n: {} for n in names}
+    for n, rs in runs.items():
+        m = med[n]
+        m["rtf"] = statistics.median(r["rtf"] for r in rs)
+        m["steady"] = statistics.median(r["steady"] for r in rs)
+        m["load"] = statistics.median(r["load"] for r in rs)
+        for p in procs:
+            m[p] = statistics.median(1000 * r["usage"].get(p, (0.0, 0.0))[0] / r["steps"] for r in rs)
+            m[p + " rss"] = statistics.median(r["usage"].get(p, (0.0, 0.0))[1] for r in rs)
+        m["all"] = sum(m[p] for p in procs)
+        m["all rss"] = sum(m[p + " rss"] for p in procs)
+    w = 12
+    print(f"{'':32s}" + "".join(f"{n:>{w}s}" for n in names))
+    for n, sets in VARIANTS.items():
+        if n in names:
+            print(f"  {n}: {' '.join(sets) or 'defaults'}")
+    rows = [("real-time factor, with start-up", "rtf", "{:.2f}"),
+            ("real-time factor, after tick 0", "steady", "{:.2f}"),
+            ("load average at the end", "load", "{:.1f}")]
+    rows += [(f"CPU ms/tick {p}", p, "{:.1f}") for p in sorted(procs, key=lambda p: -med[names[-1]][p])]
+    rows += [("CPU ms/tick all", "all", "{:.1f}"), ("RSS MiB all", "all rss", "{:.0f}")]
+    for label, key, fmt in rows:
+        print(f"{label:32s}" + "".join(f"{fmt.format(med[n][key]):>{w}s}" for n in names))
+    for n in names:
+        cpu = med[n]["all"] / 1000
+        print(f"{n}: CPU-bound real-time factor on 2 cores if perfectly parallel {2 / cpu:.1f}, "
+              f"serial (lockstep) {1 / cpu:.1f}; target >= 10")
     return 0
 
 

@@ -33,7 +33,7 @@ class SimConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     seed: int = 0  # seeds object jitter and random arrival times; sim/reset may change it
     mode: Literal["lockstep", "realtime"] = "lockstep"
     tick_period: float = 1.0  # s of robot time per tick (one cognitive step)
-    physics_hz: int = 240  # physics steps per robot second
+    physics_hz: int = 120  # physics steps per robot second (a multiple of sensor_hz; 240: half the speed, docs/performance.md)
     sensor_hz: int = 10  # joints, grippers, range: samples per robot second
     ack_from: list[str] = msgspec.field(default_factory=lambda: ["policies"])  # lockstep acknowledgers
     ack_timeout: float = 30.0  # s wall: a missing ack becomes a logged stall, then the tick advances
@@ -41,6 +41,7 @@ class SimConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     watchdog_timeout: float = 5.0  # s robot time without a joint command -> arms hold position
     render: Literal["fast", "full"] = "fast"  # fast: collision shapes as visuals (~25 ms/frame)
     cameras: bool = True  # render and publish camera images
+    cull_unseen: bool = True  # leave out of a camera's frame what it cannot see (the floor from the ceiling): same frames, cheaper
     ceiling: CameraConfig = msgspec.field(default_factory=lambda: CameraConfig(fov_deg=45.0))
     ceiling_height: float = 1.0  # m above the table top
     head: CameraConfig = msgspec.field(default_factory=lambda: CameraConfig(fov_deg=50.0))

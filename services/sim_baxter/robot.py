@@ -92,6 +92,8 @@ class Robot:
         self.target: dict[str, LimbTarget] = {limb: LimbTarget() for limb in LIMBS}
         self.gripper_target = {"right": 1.0, "left": 1.0}  # opening in [0, 1]
         self.gripper_force = 20.0  # N
+        self._sent_targets: list[float] | None = None  # what control() last sent to the motors
+        self._sent_fingers: dict[str, float] = {}
         for n, q in HOME.items():
             p.resetJointState(self.body, self.joints[n].index, q, physicsClientId=cid)
         for side in ("right", "left"):
@@ -139,13 +141,17 @@ class Robot:
                 else:
                     sp = min(j.upper, max(j.lower, sp + v * dt))
                 self.setpoint[n] = sp
-        p.setJointMotorControlArray(
-            self.body, self._idx, p.POSITION_CONTROL,
-            targetPositions=[self.setpoint[n] for n in self.controlled],
-            forces=self._forces, physicsClientId=self.cid,
-        )
+        targets = [self.setpoint[n] for n in self.controlled]
+        if targets != self._sent_targets:  # a motor keeps its target: send only changes
+            p.setJointMotorControlArray(
+                self.body, self._idx, p.POSITION_CONTROL,
+                targetPositions=targets, forces=self._forces, physicsClientId=self.cid,
+            )
+            self._sent_targets = targets
         for side in ("right", "left"):
-            self._set_fingers(side, self.gripper_target[side])
+            if self.gripper_target[side] != self._sent_fingers.get(side):
+                self._set_fingers(side, self.gripper_target[side])
+                self._sent_fingers[side] = self.gripper_target[side]
 
     def _set_fingers(self, side: str, opening: float, reset: bool = False) -> None:
         lj, rj = (self.joints[n] for n in self.fingers[side])

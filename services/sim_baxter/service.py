@@ -145,6 +145,8 @@ class SimService(Service[SimConfig]):
         self.publish_proprio(tick)
         self.publish_tick(tick)
         wall0, tick0 = time.monotonic(), tick  # realtime pacing origin
+        self._pace = [time.monotonic()]  # wall time of each tick published since the last pace log
+        self._cpu0 = (time.process_time(), self.sim.timing["physics"], self.sim.timing["render"])
         while not stop.is_set():
             if cfg.max_ticks and tick >= cfg.max_ticks:
                 self.log.info("max_ticks %d reached", cfg.max_ticks)
@@ -176,6 +178,21 @@ class SimService(Service[SimConfig]):
                         return
             self.sim.end_tick()
             self.publish_tick(tick)
+            self._pace.append(time.monotonic())
+            if len(self._pace) > 1 and tick % 25 == 0:
+                self._log_pace(tick)
+
+    def _log_pace(self, tick: int) -> None:
+        """Wall time per tick since the last log, and where this process's CPU went."""
+        n, span = len(self._pace) - 1, self._pace[-1] - self._pace[0]
+        cpu, tm = time.process_time(), self.sim.timing
+        phys, rend = tm["physics"] - self._cpu0[1], tm["render"] - self._cpu0[2]
+        self.log.info("tick %d: %.3f s wall per tick over the last %d (real-time factor %.2f); per tick "
+                      "%.1f ms CPU of this process, of which physics %.1f ms, rendering %.1f ms",
+                      tick, span / n, n, n * self.config.tick_period / span, 1000 * (cpu - self._cpu0[0]) / n,
+                      1000 * phys / n, 1000 * rend / n)
+        self._pace = self._pace[-1:]
+        self._cpu0 = (cpu, tm["physics"], tm["render"])
 
     def _wait_acks(self, tick: int, stop: threading.Event) -> set[str]:
         deadline = time.monotonic() + self.config.ack_timeout

@@ -35,7 +35,7 @@ from services.sim_baxter.robot import Robot
 from services.sim_baxter.scenario import ObjectSpec, Scenario
 from services.sim_baxter.sensor_noise import SensorNoise
 from services.sim_baxter.timeline import Timeline, draw
-from services.sim_baxter.world import TABLE_CENTER, TABLE_TOP, World
+from services.sim_baxter.world import FLOOR_RGBA, TABLE_CENTER, TABLE_TOP, World
 
 SIDES = ("right", "left")
 log = logging.getLogger("sim_baxter.sim")
@@ -45,6 +45,8 @@ class Sim:
     def __init__(self, cfg: SimConfig, scenario: Scenario) -> None:
         self.cfg, self.sc = cfg, scenario
         self.cid = p.connect(p.DIRECT)
+        if cfg.physics_hz <= 0 or cfg.sensor_hz <= 0 or cfg.physics_hz % cfg.sensor_hz:
+            raise ValueError(f"physics_hz ({cfg.physics_hz}) must be a positive multiple of sensor_hz ({cfg.sensor_hz})")
         self.dt = 1.0 / cfg.physics_hz
         self.steps_per_sample = cfg.physics_hz // cfg.sensor_hz
         self.samples_per_tick = int(round(cfg.tick_period * cfg.sensor_hz))
@@ -55,7 +57,7 @@ class Sim:
                            cfg.head.near, cfg.head.far, depth=False),
         }
         self.noise = SensorNoise(cfg.camera_noise)  # camera sensor model on the RGB frames
-        self.timing = {"physics": 0.0, "render": 0.0, "steps": 0, "frames": 0}
+        self.timing = {"physics": 0.0, "render": 0.0, "steps": 0, "frames": 0}  # CPU s of the sim thread
         self.seed = cfg.seed
         self.sim_time = 0.0  # robot time since start; keeps running across resets
         self.tick = 0  # set by the service; keeps counting across resets
@@ -72,6 +74,10 @@ class Sim:
                                     physicsClientId=c)
         self.world = World(c)
         self.world.build_static()
+        # bodies a camera cannot see, left out of its frames: the floor from the ceiling camera
+        # (the table hides it; its triangles cost 12 ms of each frame; the frames are the same,
+        # tests/sim_baxter/test_render_cost.py)
+        self.unseen = {"ceiling": ((self.world.floor_visual, FLOOR_RGBA),)} if self.cfg.cull_unseen else {}
         self.robot = Robot(c, self.cfg.render)
         self.grasper = Grasper(self.world, self.robot)
         self.pieces = Pieces(self.world)
@@ -172,7 +178,7 @@ class Sim:
 
     def sample(self) -> None:
         """Integrate one sensor period (1/sensor_hz s): physics, grasps, assembly, showing."""
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         for _ in range(self.steps_per_sample):
             self._physics_step()
         self._watchdog()
@@ -186,7 +192,7 @@ class Sim:
         for piece in self.pieces.snap(self.held_names()):
             self.event("assembled", piece=piece, orange=self.pieces.orange_of(piece) or "")
         self._check_show()
-        self.timing["physics"] += time.perf_counter() - t0
+        self.timing["physics"] += time.thread_time() - t0
         self.timing["steps"] += self.steps_per_sample
 
     def _watchdog(self) -> None:
@@ -395,10 +401,15 @@ class Sim:
         amb, dif = self.light.coefficients()
         out = []
         for name, cam in self.cams.items():
-            t0 = time.perf_counter()
+            t0 = time.thread_time()
+            hidden = self.unseen.get(name, ())
+            for body, _ in hidden:  # alpha 0: TinyRenderer skips the body (its triangles cost, even hidden)
+                p.changeVisualShape(body, -1, rgbaColor=[0, 0, 0, 0], physicsClientId=self.cid)
             fr = cam.render(self.cid, amb, dif)
+            for body, rgba in hidden:
+                p.changeVisualShape(body, -1, rgbaColor=rgba, physicsClientId=self.cid)
             fr.rgb = self.noise.apply(fr.rgb, self.seed, name, tick)
-            self.timing["render"] += time.perf_counter() - t0
+            self.timing["render"] += time.thread_time() - t0
             self.timing["frames"] += 1
             pos, quat = cam.pose()
             info = CameraInfo(tick=tick, stamp=self.sim_time, camera=name, width=cam.width, height=cam.height,

@@ -19,6 +19,7 @@ TABLE_CENTER = (0.80, 0.0)  # m, centre of the table top (x, y)
 TABLE_SIZE = (0.90, 1.40)  # m, extent along x and y
 TABLE_THICK = 0.04
 WALL_X = 2.6  # m: the far wall of the room (behind the humans)
+FLOOR_RGBA = [0.45, 0.45, 0.47, 1]
 
 # Class defaults: size [x, y, z] m and mass kg.
 DEFAULT_SIZE: dict[str, tuple[float, float, float]] = {
@@ -61,13 +62,17 @@ class World:
     objects: dict[str, Obj] = field(default_factory=dict)
     table: int = -1
     floor: int = -1
+    floor_visual: int = -1
     lamp_bulb: int = -1
 
     def build_static(self) -> None:
         c = self.cid
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[3, 3, 0.01], physicsClientId=c)
-        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[3, 3, 0.01], rgbaColor=[0.45, 0.45, 0.47, 1], physicsClientId=c)
-        self.floor = p.createMultiBody(0, col, vis, [1.0, 0, FLOOR_Z - 0.01], physicsClientId=c)
+        self.floor = p.createMultiBody(0, col, -1, [1.0, 0, FLOOR_Z - 0.01], physicsClientId=c)
+        # the floor's look is a visual-only body of its own, so a camera that cannot see it (the
+        # ceiling camera: the table hides it) renders without it (Sim.render)
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[3, 3, 0.01], rgbaColor=FLOOR_RGBA, physicsClientId=c)
+        self.floor_visual = p.createMultiBody(0, -1, vis, [1.0, 0, FLOOR_Z - 0.01], physicsClientId=c)
         he = [TABLE_SIZE[0] / 2, TABLE_SIZE[1] / 2, TABLE_THICK / 2]
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=he, physicsClientId=c)
         vis = p.createVisualShape(p.GEOM_BOX, halfExtents=he, rgbaColor=rgba("table"), physicsClientId=c)

@@ -351,8 +351,10 @@ def test_camera_info_projects_known_points_onto_the_images() -> None:
     import cv2
 
     from services.sim_baxter import humans
+    from services.sim_baxter.config import SensorNoiseConfig
 
-    sim = Sim(SimConfig(), load_scenario(scenario_path("operational")))
+    # geometry only: the noise-free frames (the sensor model has its own tests)
+    sim = Sim(SimConfig(camera_noise=SensorNoiseConfig(enabled=False)), load_scenario(scenario_path("operational")))
     try:
         humans.place(sim.cid, sim.bodies["verifier"], True, False)
         (cinfo, cimg), (hinfo, himg) = sim.render(0)

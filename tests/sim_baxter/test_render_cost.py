@@ -1,0 +1,54 @@
+"""The simulator's speed settings change nothing a camera sees: culling what a camera cannot
+see gives the same frames; the physics rate is checked against the sensor rate."""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from services.sim_baxter.config import SensorNoiseConfig, SimConfig
+from services.sim_baxter.scenario import load_scenario, scenario_path
+from services.sim_baxter.sim import Sim
+
+
+def _frames(sim: Sim) -> dict[str, tuple[bytes, bytes]]:
+    return {img.camera: (img.data, img.depth) for _info, img in sim.render(0)}
+
+
+def test_culling_the_unseen_floor_gives_the_same_frames() -> None:
+    sc = load_scenario(scenario_path("operational"))
+    cfgs = {cull: SimConfig(scenario="operational", cull_unseen=cull,
+                            camera_noise=SensorNoiseConfig(enabled=False)) for cull in (True, False)}
+    sims = {cull: Sim(cfg, sc) for cull, cfg in cfgs.items()}
+    try:
+        assert sims[True].unseen and not sims[False].unseen
+        rng = np.random.default_rng(3)
+        for trial in range(4):
+            # the head panned and the right arm somewhere over the table (same state in both)
+            pan = float(rng.uniform(-1.3, 1.3)) if trial else 0.0
+            arm = {n: float(rng.uniform(-0.4, 0.4)) for n in ("right_s0", "right_s1", "right_e1")}
+            shown = {}
+            for cull, sim in sims.items():
+                r = sim.robot
+                p.resetJointState(r.body, r.joints["head_pan"].index, pan, physicsClientId=sim.cid)
+                for n, dq in arm.items():
+                    q = min(r.joints[n].upper, max(r.joints[n].lower, p.getJointState(
+                        r.body, r.joints[n].index, physicsClientId=sim.cid)[0] + dq))
+                    p.resetJointState(r.body, r.joints[n].index, q, physicsClientId=sim.cid)
+                shown[cull] = _frames(sim)
+            for cam in ("ceiling", "head"):
+                assert shown[True][cam] == shown[False][cam], (trial, cam)
+        # the floor is drawn again after the ceiling frame (the head camera sees it)
+        sim = sims[True]
+        body, rgba = sim.unseen["ceiling"][0]
+        assert list(p.getVisualShapeData(body, physicsClientId=sim.cid)[0][7]) == pytest.approx(rgba)
+    finally:
+        for sim in sims.values():
+            sim.close()
+
+
+def test_physics_rate_must_be_a_multiple_of_the_sensor_rate() -> None:
+    sc = load_scenario(scenario_path("operational"))
+    with pytest.raises(ValueError, match="physics_hz"):
+        Sim(SimConfig(physics_hz=125, sensor_hz=10), sc)
