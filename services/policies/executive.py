@@ -25,7 +25,8 @@ first class perceived now is used. Then these binding rules (``Executive._bind``
   pieces shown or collected come from it); without a place or human (G11, a sub-goal) the
   place is that of the most activated assembled-piece goal of the selected drive;
 - ``put_object_in`` with an empty gripper grasps ``object`` first; with no ``place`` it
-  sets the held piece down on the table (``set_down``, e.g. G10 gripper_is_free); an
+  sets the held piece down on the table (``set_down``, e.g. G10 gripper_is_free), except an
+  assembled piece, which goes back into the storage area when one is perceived; an
   orange brick put into the assembly area goes on top of the green brick lying there;
 - ``push_object`` pushes ``object`` to ``place`` (as ``to``); ``show_object`` shows to the
   ``human`` role; equal success rates are broken by ``policy_preference``.
@@ -213,6 +214,8 @@ class Executive:
                 params["track_id"] = pref[0].track_id
         if skill == "put_object_in":
             place = params.get("place", "")
+            if not place and obs.holding and held == "assembled_piece" and obs.objects("storage_area"):
+                place = params["place"] = "storage_area"  # a shown piece goes back where pieces are kept
             if not place:
                 return "set_down", {"table_z": self.cfg.table_z,
                                     "held_height": float(self.held.get("size", [0, 0, 0.05])[2])}

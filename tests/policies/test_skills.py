@@ -161,3 +161,18 @@ def test_a_piece_to_store_is_never_taken_from_storage(kin):
     # shown to an operator: the stored one
     _, params = ex._bind("show_object", {"object": "assembled_piece", "human": "verifier"}, obs)
     assert params["track_id"] == obs.objects("assembled_piece")[0].track_id
+
+
+def test_freeing_the_gripper_puts_an_assembled_piece_back_in_storage(kin):
+    """G10 (put_object_in without a place): a held assembled piece goes to storage, a brick is set down."""
+    from services.policies.executive import Executive, ExecutiveConfig
+
+    storage = Obj("storage_area", [0.62, -0.40], size=[0.2, 0.2, 0.0], flat=True)
+    w = KinWorld(kin, [storage, Obj("assembled_piece", [0.72, -0.20], size=[0.05, 0.05, 0.10])])
+    assert run_skill(w, make(kin, "grasp_object", {"object": "assembled_piece"}))[-1].result == "success"
+    ex = Executive(ExecutiveConfig(), kin, None, None)
+    ex.held = {"cls": "assembled_piece", "size": [0.05, 0.05, 0.10]}
+    skill, params = ex._bind("put_object_in", {}, w.observe())
+    assert skill == "put_object_in" and params["place"] == "storage_area"
+    ex.held = {"cls": "green_brick", "size": [0.05, 0.05, 0.05]}
+    assert ex._bind("put_object_in", {}, w.observe())[0] == "set_down"
