@@ -76,6 +76,7 @@ class ObjectsConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     # isolated pixels of a class (camera noise in dim light) so they form no object
     top_band: float = 0.01  # m, pixels within this of the blob's top give its position
     ground_margin: int = 6  # px around a blob where the support height is measured
+    support_max: float = 0.1  # m above the table: higher background/area pixels support nothing
 
 
 class TrackingConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):

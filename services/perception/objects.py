@@ -205,7 +205,8 @@ class ObjectDetector:
         support = bg.copy()
         for n in self._support_classes:  # (eroded: the box filter blends their rims with what stands on them)
             support |= masks[n] if self._rim is None else cv2.erode(masks[n], self._rim)
-        support = (support > 0) & valid
+        # (what supports objects is at table height: Baxter's grey joints over the table are not)
+        support = (support > 0) & valid & (z < table_z + cfg.support_max)
         blobs: list[Blob] = []
         frame = {"cam": cam, "depth": depth, "z": z, "t": t, "table_z": table_z, "support": support}
         for name in self.seg.names:
