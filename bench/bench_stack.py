@@ -36,13 +36,28 @@ VARIANTS: dict[str, list[str]] = {
     "after": [],
 }
 # the simulator's pace log (services/sim_baxter/service.py)
-PACE = re.compile(r"([0-9.]+) s wall per tick over the last (\d+) ")
+PACE = re.compile(r"([0-9.]+) s wall per tick over the last (\d+) .*?per tick ([0-9.]+) ms CPU of this process, "
+                  r"of which physics ([0-9.]+) ms, rendering ([0-9.]+) ms")
 
 
 def cpu_seconds(pid: int) -> float:
     """utime + stime of a process and its reaped children, in seconds."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return sum(int(x) for x in fields[11:15]) / TICKS
+
+
+def thread_cpu(pid: int) -> dict[str, float]:
+    """CPU seconds of a process's threads, by thread name ("main" for the main thread)."""
+    out: dict[str, float] = {}
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            stat = (task / "stat").read_text()
+        except OSError:
+            continue
+        name = "main" if task.name == str(pid) else stat.split("(", 1)[1].rsplit(")", 1)[0]
+        fields = stat.rsplit(")", 1)[1].split()
+        out[name] = out.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / TICKS
+    return out
 
 
 def rss_mib(pid: int) -> float:
@@ -52,13 +67,20 @@ def rss_mib(pid: int) -> float:
     return 0.0
 
 
-def steady_rtf(log: Path) -> float:
-    """Robot s per wall s after tick 0 (start-up excluded), from the simulator's pace log."""
-    n = span = 0.0
+def pace(log: Path) -> dict[str, float]:
+    """From the simulator's pace log: robot s per wall s after tick 0 (start-up excluded) and
+    the simulator's CPU ms per tick (all its threads), of which physics and rendering."""
+    n = span = cpu = phys = rend = 0.0
     for m in PACE.finditer(log.read_text(errors="replace") if log.exists() else ""):
-        span += float(m.group(1)) * int(m.group(2))
-        n += int(m.group(2))
-    return n / span if span else float("nan")
+        k = int(m.group(2))
+        n += k
+        span += float(m.group(1)) * k
+        cpu, phys, rend = cpu + float(m.group(3)) * k, phys + float(m.group(4)) * k, rend + float(m.group(5)) * k
+    if not n:
+        return {"steady": float("nan"), "sim physics": float("nan"), "sim rendering": float("nan"),
+                "sim rest": float("nan")}
+    return {"steady": n / span, "sim physics": phys / n, "sim rendering": rend / n,
+            "sim rest": (cpu - phys - rend) / n}
 
 
 def run_once(steps: int, record: bool, sets: list[str]) -> dict:
@@ -76,7 +98,9 @@ def run_once(steps: int, record: bool, sets: list[str]) -> dict:
             if "pid" in parts:
                 pid = int(parts[parts.index("pid") + 1].rstrip(","))
                 usage[parts[0]] = (cpu_seconds(pid), rss_mib(pid))
-        out["steady"] = steady_rtf(run_dir / "logs" / "sim_baxter.log")
+                if parts[0] == "sim_baxter":
+                    out["sim threads"] = thread_cpu(pid)
+        out.update(pace(run_dir / "logs" / "sim_baxter.log"))
 
     with tempfile.TemporaryDirectory() as tmp:
         result = run_experiment(exp, Path(tmp) / "bench", seed=1, progress=False, steps=steps,
@@ -108,7 +132,12 @@ def main() -> int:
     for n, rs in runs.items():
         m = med[n]
         m["rtf"] = statistics.median(r["rtf"] for r in rs)
-        m["steady"] = statistics.median(r["steady"] for r in rs)
+        for k in ("steady", "sim physics", "sim rendering", "sim rest"):
+            m[k] = statistics.median(r[k] for r in rs)
+        th = [r.get("sim threads", {}) for r in rs]
+        m["sim main thread"] = statistics.median(1000 * t.get("main", 0.0) / r["steps"] for t, r in zip(th, rs, strict=True))
+        m["sim other threads"] = statistics.median(
+            1000 * (sum(t.values()) - t.get("main", 0.0)) / r["steps"] for t, r in zip(th, rs, strict=True))
         m["load"] = statistics.median(r["load"] for r in rs)
         for p in procs:
             m[p] = statistics.median(1000 * r["usage"].get(p, (0.0, 0.0))[0] / r["steps"] for r in rs)
@@ -124,7 +153,11 @@ def main() -> int:
             ("real-time factor, after tick 0", "steady", "{:.2f}"),
             ("load average at the end", "load", "{:.1f}")]
     rows += [(f"CPU ms/tick {p}", p, "{:.1f}") for p in sorted(procs, key=lambda p: -med[names[-1]][p])]
-    rows += [("CPU ms/tick all", "all", "{:.1f}"), ("RSS MiB all", "all rss", "{:.0f}")]
+    rows += [("CPU ms/tick all", "all", "{:.1f}"), ("RSS MiB all", "all rss", "{:.0f}"),
+             ("sim_baxter: physics", "sim physics", "{:.1f}"), ("sim_baxter: rendering", "sim rendering", "{:.1f}"),
+             ("sim_baxter: rest (bus, logic)", "sim rest", "{:.1f}"),
+             ("sim_baxter: main thread", "sim main thread", "{:.1f}"),
+             ("sim_baxter: other threads (zenoh)", "sim other threads", "{:.1f}")]
     for label, key, fmt in rows:
         print(f"{label:32s}" + "".join(f"{fmt.format(med[n][key]):>{w}s}" for n in names))
     for n in names:
