@@ -62,11 +62,11 @@ def frame_costs(sim: Sim, n: int) -> dict[str, float]:
     sim.place_cameras()
     amb, dif = sim.light.coefficients()
     out = {}
-    for name, cam in sim.cams.items():
+    for name in sim.cams:
         ts = []
         for _ in range(n):
             t0 = CLOCK()
-            cam.render(sim.cid, amb, dif)
+            sim.render_frame(name, amb, dif)
             ts.append(CLOCK() - t0)
         out[name] = statistics.median(ts) * 1000
     return out

@@ -26,7 +26,7 @@ from motive.messages import (
     TruthObject,
 )
 from services.sim_baxter import humans, operators
-from services.sim_baxter.cameras import Camera
+from services.sim_baxter.cameras import Camera, Frame
 from services.sim_baxter.config import SimConfig
 from services.sim_baxter.grasp import Grasper
 from services.sim_baxter.light import Light
@@ -396,18 +396,24 @@ class Sim:
         hp, hr = self.robot.link_pose("head_camera_link")
         self.cams["head"].set_pose(hp, hr[:, 2], np.array([0.0, 0.0, 1.0]))
 
+    def render_frame(self, name: str, ambient: float, diffuse: float) -> Frame:
+        """The noise-free frame of camera ``name`` (placed), without the bodies it cannot see."""
+        hidden = self.unseen.get(name, ())
+        for body, _ in hidden:  # alpha 0: TinyRenderer skips the body (its triangles cost, even hidden)
+            p.changeVisualShape(body, -1, rgbaColor=[0, 0, 0, 0], physicsClientId=self.cid)
+        try:
+            return self.cams[name].render(self.cid, ambient, diffuse)
+        finally:
+            for body, rgba in hidden:
+                p.changeVisualShape(body, -1, rgbaColor=rgba, physicsClientId=self.cid)
+
     def render(self, tick: int) -> list[tuple[CameraInfo, Image]]:
         self.place_cameras()
         amb, dif = self.light.coefficients()
         out = []
         for name, cam in self.cams.items():
             t0 = time.thread_time()
-            hidden = self.unseen.get(name, ())
-            for body, _ in hidden:  # alpha 0: TinyRenderer skips the body (its triangles cost, even hidden)
-                p.changeVisualShape(body, -1, rgbaColor=[0, 0, 0, 0], physicsClientId=self.cid)
-            fr = cam.render(self.cid, amb, dif)
-            for body, rgba in hidden:
-                p.changeVisualShape(body, -1, rgbaColor=rgba, physicsClientId=self.cid)
+            fr = self.render_frame(name, amb, dif)
             fr.rgb = self.noise.apply(fr.rgb, self.seed, name, tick)
             self.timing["render"] += time.thread_time() - t0
             self.timing["frames"] += 1
