@@ -201,8 +201,10 @@ class Motivation:
         # 5. effectance: virtual goals
         writes: list[Any] = []
         err = env["prediction_error"]
+        retired_now = []  # put in the graph after this step's view is used (a retired goal
+        # leaves the compiled graph: the view's indices would no longer match)
         for g in self.effectance.update(tick, set(rising), err):
-            self._add_goal(g)
+            retired_now.append(g)
             writes += ops_for(goal=g)
             events.append(
                 MotivationEvent(tick=tick, kind="virtual_goal_retired", goal_id=g.id,
@@ -248,6 +250,8 @@ class Motivation:
             )
         # the state of this step
         state = self._state(tick, values, view, sel, errors + graph_errors)
+        for g in retired_now:
+            self._add_goal(g)
         self.prev2_env = prev
         self.prev_env = env
         self.last_tick = tick
