@@ -6,10 +6,12 @@ model's trace, closed as reached when the motivation service reports the goal ac
 a few SGD steps; then N candidate tool targets around the object and around the tool
 are predicted kinematically (next distance, next speed) and the one of highest expected
 utility is executed, with an exploration rate that falls as the goal is reached more
-often. The gripper stays open: the close-gripper reflex of the executive does grasping.
-Push candidates come from behind the object as seen from the middle of the workspace,
-and paths that could push it other than towards there are not used, so the object stays
-in reach (and in view) while the skill is practised. If the goal's object is not perceived
+often. For a push the fingers are closed; otherwise they stay open and the executive's
+close-gripper reflex does the grasping. Push candidates lie on lines through the object
+towards the middle of the workspace; other candidates include points over the object and,
+once the tool is over it, down between the open fingers (grasping from above). Paths that
+could push an object other than towards the middle are not used, so objects stay in
+reach (and in view) while a skill is practised. If the goal's object is not perceived
 (the arm may hide it from the ceiling camera) or no candidate is reachable, the arm goes
 back to the ready pose, which uncovers the table.
 """
@@ -112,6 +114,12 @@ class UtilityLearner:
                 u = np.array([np.cos(th), np.sin(th), 0.0])
                 t = mid + u * self.rng.uniform(-0.10, 0.06)
                 t[2] = table + self.rng.uniform(0.008, 0.02)
+            elif r < 0.3:
+                # onto the object from above: over it while the tool is off to the side, down
+                # between the open fingers once the tool is over it
+                over = float(np.linalg.norm(obs.tool[:2] - mid[:2])) < 0.025
+                t = mid + np.array([self.rng.gauss(0.0, 0.01), self.rng.gauss(0.0, 0.01),
+                                    self.rng.uniform(0.0, 0.03) if over else self.rng.uniform(0.03, 0.08)])
             elif r < 0.6:
                 t = mid + np.array([self.rng.uniform(-0.06, 0.06), self.rng.uniform(-0.06, 0.06),
                                     self.rng.uniform(0.0, 0.08)])
