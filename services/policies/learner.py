@@ -55,6 +55,7 @@ class UtilityLearner:
         ex = getattr(cfg, "explore", None)
         self.centre = (np.array([0.5 * sum(ex.x_range), 0.5 * sum(ex.y_range)]) if ex is not None
                        else np.array([0.675, -0.215]))
+        self.ranges = (list(ex.x_range), list(ex.y_range)) if ex is not None else None
 
     def _object(self, obs: Observation):
         if self.cls:
@@ -70,7 +71,14 @@ class UtilityLearner:
         o = self._object(obs)
         if o is None:
             return None
-        return float(o.distance.get("right", np.linalg.norm(np.array(o.position) - obs.tool))), obs.tool_speed
+        return self.distance(obs, o), obs.tool_speed
+
+    @staticmethod
+    def distance(obs: Observation, o) -> float:
+        """From the tool tip (our own FK) to the object's middle (its perceived top centre,
+        half its height down): 0 = between the pads, where the candidates are measured to."""
+        mid = np.array(o.position, dtype=float) - np.array([0.0, 0.0, 0.5 * o.size[2]])
+        return float(np.linalg.norm(mid - obs.tool))
 
     def credit(self, obs: Observation, tick: int, window: int = 3) -> bool:
         """The goal was reached although this learner no longer runs (motivation switched the
@@ -94,7 +102,7 @@ class UtilityLearner:
                               f"object {self.cls or 'in focus'} not perceived")
         pos = np.array(o.position, dtype=float)
         mid = pos - np.array([0, 0, 0.5 * o.size[2]])
-        d = float(o.distance.get("right", np.linalg.norm(pos - obs.tool)))
+        d = self.distance(obs, o)
         reached = achieved
         if obs.motivation is None and wm is not None and wm.error > 0.5:
             reached = True
@@ -129,13 +137,12 @@ class UtilityLearner:
             n = float(np.linalg.norm(step))
             if n > self.max_step:
                 t = obs.tool + step / n * self.max_step
-            t[2] = max(t[2], table + 0.008)
-            cands.append(t)
+            cands.append(self._bounded(t, table))
         # the gradient step: move so that distance and speed change along +dU
         g = self.um.gradient(d, obs.tool_speed)
         toward = (mid - obs.tool) / max(1e-6, float(np.linalg.norm(mid - obs.tool)))
         mag = float(np.clip(-g[0] * 0.1 + g[1] * 0.05, -self.max_step, self.max_step))
-        cands.append(obs.tool + toward * max(0.01, abs(mag)) * (1 if mag >= 0 else -1))
+        cands.append(self._bounded(obs.tool + toward * max(0.03, abs(mag)) * (1 if mag >= 0 else -1), table))
         preds = [(float(np.linalg.norm(mid - t)), float(np.linalg.norm(t - obs.tool))) for t in cands]
         explore = max(0.05, 0.5 / (1 + self.um.reached))
         order = [self.um.choose(preds, explore)]
@@ -149,10 +156,30 @@ class UtilityLearner:
                 continue
             self.last_u = float(self.um.value(*preds[k])[0])
             act = Action(arm=res.q, speed=0.5, tool_target=cands[k],
-                         gripper="close" if self.effect == "push" and not obs.holding else None)
+                         gripper=self._fingers(obs))
             return StepResult(act, "learn", "running",
                               f"U={self.last_u:.2f} samples={len(self.um.samples)} reached={self.um.reached}")
         return StepResult(self._uncover(obs), "learn", "running", "no reachable candidate")
+
+    def _bounded(self, t: np.ndarray, table: float) -> np.ndarray:
+        """Inside the workspace (the explorer's ranges) and at most 0.2 m above the table."""
+        t = t.copy()
+        if self.ranges is not None:
+            t[0] = min(max(t[0], self.ranges[0][0]), self.ranges[0][1])
+            t[1] = min(max(t[1], self.ranges[1][0]), self.ranges[1][1])
+        t[2] = min(max(t[2], table + 0.008), table + 0.20)
+        return t
+
+    def _fingers(self, obs: Observation) -> str | None:
+        """Closed for a push; otherwise open (after a push, or a catch that failed and is not
+        between the pads any more), so the reflex can close them on the object."""
+        if obs.holding:
+            return None
+        if self.effect == "push":
+            return "close"
+        if not obs.gripper_open and not obs.between_pads:
+            return "open"
+        return None
 
     def _uncover(self, obs: Observation) -> Action:
         """Back to the ready pose (open), where the arm hides little of the table."""
