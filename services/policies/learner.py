@@ -55,7 +55,9 @@ class UtilityLearner:
         ex = getattr(cfg, "explore", None)
         self.centre = (np.array([0.5 * sum(ex.x_range), 0.5 * sum(ex.y_range)]) if ex is not None
                        else np.array([0.675, -0.215]))
-        self.ranges = (list(ex.x_range), list(ex.y_range)) if ex is not None else None
+        self.ranges = None
+        if ex is not None:
+            self.ranges = ([ex.x_range[0] - 0.1, ex.x_range[1] + 0.1], [ex.y_range[0] - 0.1, ex.y_range[1] + 0.1])
 
     def _object(self, obs: Observation):
         if self.cls:
@@ -162,7 +164,8 @@ class UtilityLearner:
         return StepResult(self._uncover(obs), "learn", "running", "no reachable candidate")
 
     def _bounded(self, t: np.ndarray, table: float) -> np.ndarray:
-        """Inside the workspace (the explorer's ranges) and at most 0.2 m above the table."""
+        """Inside the workspace (the explorer's ranges and 0.1 m around them: an object may
+        lie just outside them) and at most 0.2 m above the table."""
         t = t.copy()
         if self.ranges is not None:
             t[0] = min(max(t[0], self.ranges[0][0]), self.ranges[0][1])

@@ -27,8 +27,8 @@ def test_targets_stay_in_the_workspace_and_pushes_go_towards_its_middle(kin):
         res = lr.step(obs, False, None)
         t = res.action.tool_target
         assert t is not None
-        assert cfg.explore.x_range[0] - 1e-9 <= t[0] <= cfg.explore.x_range[1] + 1e-9
-        assert cfg.explore.y_range[0] - 1e-9 <= t[1] <= cfg.explore.y_range[1] + 1e-9
+        assert cfg.explore.x_range[0] - 0.1 - 1e-9 <= t[0] <= cfg.explore.x_range[1] + 0.1 + 1e-9
+        assert cfg.explore.y_range[0] - 0.1 - 1e-9 <= t[1] <= cfg.explore.y_range[1] + 0.1 + 1e-9
         assert t[2] <= TABLE_Z + 0.2 + 1e-9
         if res.phase == "learn":
             assert not pushes_outward(obs, t, centre)
