@@ -6,7 +6,7 @@ rendered frame (before the RTF work, fast, full), physics cost, where a tick's t
 Runs the simulator in-process (services/sim_baxter/sim.py, no bus) exactly as the service
 does per tick: 10 sensor periods of physics_hz / 10 physics steps with proprioception encoded, the
 scenario logic, both cameras rendered and encoded, ground truth encoded. Figures of the
-variants (``before``: 240 Hz physics, the floor drawn in the ceiling frame; ``fast`` and
+variants (``before``: 240 Hz physics, 50 solver iterations, the floor drawn in the ceiling frame; ``fast`` and
 ``full``: the defaults in each render mode) are measured side by side in one run.
 """
 
@@ -21,7 +21,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from motive.messages import encode  # noqa: E402
+from motive.messages import JointCommand, encode  # noqa: E402
 from services.sim_baxter.config import SimConfig  # noqa: E402
 from services.sim_baxter.scenario import load_scenario, scenario_path  # noqa: E402
 from services.sim_baxter.sim import Sim  # noqa: E402
@@ -81,6 +81,22 @@ def physics_cost(sim: Sim, seconds: float) -> float:
     return (CLOCK() - t0) / seconds * 1000
 
 
+def moving_physics_cost(sim: Sim, ticks: int = 2) -> float:
+    """CPU ms per robot second with the right arm moving (0.3 rad back and forth, half speed)."""
+    names = sim.robot.limb_joints["right"]
+    home = sim.robot.positions(names)
+    t0 = CLOCK()
+    for k in range(ticks):
+        values = [q + (0.3 if k % 2 == 0 else -0.3) for q in home]
+        sim.joint_command(JointCommand(tick=sim.tick, limb="right", mode="position", names=names,
+                                       values=values, speed=0.5), "right")
+        for _ in range(sim.samples_per_tick):
+            sim.sample()
+    sim.joint_command(JointCommand(tick=sim.tick, limb="right", mode="position", names=names, values=home,
+                                   speed=1.0), "right")
+    return (CLOCK() - t0) / (ticks * sim.cfg.tick_period) * 1000
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--blocks", type=int, default=5, help="interleaved measurement blocks per mode")
@@ -93,7 +109,8 @@ def main() -> None:
           f"({args.ticks} ticks, {args.frames} frames each); CPU ms of this process (wall for the RTF); "
           f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     variants = {  # label -> config; "before": the simulator's settings before the RTF work
-        "before": SimConfig(scenario=args.scenario, render="fast", physics_hz=240, cull_unseen=False),
+        "before": SimConfig(scenario=args.scenario, render="fast", physics_hz=240, solver_iterations=50,
+                            cull_unseen=False),
         "fast": SimConfig(scenario=args.scenario, render="fast"),
         "full": SimConfig(scenario=args.scenario, render="full"),
     }
@@ -103,7 +120,8 @@ def main() -> None:
         sims[label] = Sim(cfg, sc)
         load[label] = time.perf_counter() - t0
     for label, cfg in variants.items():
-        print(f"#   {label}: render {cfg.render}, physics {cfg.physics_hz} Hz, cull_unseen {cfg.cull_unseen}")
+        print(f"#   {label}: render {cfg.render}, physics {cfg.physics_hz} Hz, {cfg.solver_iterations} solver "
+              f"iterations, cull_unseen {cfg.cull_unseen}")
     res: dict[str, dict[str, list[float]]] = {m: {} for m in sims}
     for _ in range(args.blocks):
         for render, sim in sims.items():
@@ -111,18 +129,19 @@ def main() -> None:
             for cam, ms in frame_costs(sim, args.frames).items():
                 r.setdefault(f"frame {cam} (ms)", []).append(ms)
             r.setdefault("physics per robot s (ms)", []).append(physics_cost(sim, 0.5))
+            r.setdefault("physics per robot s, arm moving (ms)", []).append(moving_physics_cost(sim))
             for k, v in run_ticks(sim, args.ticks).items():
                 r.setdefault(f"per tick: {k} (ms)", []).append(v * 1000)
     med = {m: {k: statistics.median(v) for k, v in r.items()} for m, r in res.items()}
     labels = list(sims)
-    print(f"{'':36s}" + "".join(f"{n:>10s}" for n in labels) + f"{'fast/before':>12s}")
-    print(f"{'world build + URDF load (s, wall)':36s}" + "".join(f"{load[n]:10.2f}" for n in labels))
+    print(f"{'':40s}" + "".join(f"{n:>10s}" for n in labels) + f"{'fast/before':>12s}")
+    print(f"{'world build + URDF load (s, wall)':40s}" + "".join(f"{load[n]:10.2f}" for n in labels))
     for k in med["fast"]:
         b, f = med["before"][k], med["fast"][k]
-        print(f"{k:36s}" + "".join(f"{med[n][k]:10.1f}" for n in labels) + f"{f / b if b else 0:12.2f}")
+        print(f"{k:40s}" + "".join(f"{med[n][k]:10.1f}" for n in labels) + f"{f / b if b else 0:12.2f}")
     period = SimConfig().tick_period
     for label, key in (("real-time factor, CPU", "per tick: tick (ms)"), ("real-time factor, wall", "per tick: wall (ms)")):
-        print(f"{label:36s}" + "".join(f"{period * 1000 / med[n][key]:10.2f}" for n in labels))
+        print(f"{label:40s}" + "".join(f"{period * 1000 / med[n][key]:10.2f}" for n in labels))
     for sim in sims.values():
         sim.close()
 

@@ -6,8 +6,8 @@ Prints, per variant, the real-time factor (robot seconds per wall second; a tick
 robot time) with and without start-up, and the CPU milliseconds per tick of each process.
 Variants (alternated, --rounds times each, so machine load hits them alike):
 
-- ``before``: the simulator as it was (``physics_hz=240``, ``cull_unseen=false``: the floor
-  drawn in the ceiling frame);
+- ``before``: the simulator as it was (``physics_hz=240``, ``solver_iterations=50``,
+  ``cull_unseen=false``: the floor drawn in the ceiling frame);
 - ``after``: the defaults.
 
     python bench/bench_stack.py [--steps 100] [--rounds 1] [--variants before,after] [--record]
@@ -32,7 +32,7 @@ from experiments.runner import load_experiment, run_experiment  # noqa: E402
 
 TICKS = os.sysconf("SC_CLK_TCK")
 VARIANTS: dict[str, list[str]] = {
-    "before": ["physics_hz=240", "cull_unseen=false"],
+    "before": ["physics_hz=240", "solver_iterations=50", "cull_unseen=false"],
     "after": [],
 }
 # the simulator's pace log (services/sim_baxter/service.py)

@@ -45,6 +45,8 @@ class Sim:
     def __init__(self, cfg: SimConfig, scenario: Scenario) -> None:
         self.cfg, self.sc = cfg, scenario
         self.cid = p.connect(p.DIRECT)
+        if cfg.solver_iterations < 1:
+            raise ValueError(f"solver_iterations must be >= 1, not {cfg.solver_iterations}")
         if cfg.physics_hz <= 0 or cfg.sensor_hz <= 0 or cfg.physics_hz % cfg.sensor_hz:
             raise ValueError(f"physics_hz ({cfg.physics_hz}) must be a positive multiple of sensor_hz ({cfg.sensor_hz})")
         self.dt = 1.0 / cfg.physics_hz
@@ -70,7 +72,7 @@ class Sim:
         self.rng = np.random.default_rng(seed)
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
-        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=50, deterministicOverlappingPairs=1,
+        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=self.cfg.solver_iterations, deterministicOverlappingPairs=1,
                                     physicsClientId=c)
         self.world = World(c)
         self.world.build_static()
