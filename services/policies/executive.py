@@ -150,6 +150,7 @@ class Executive:
         self.holding_since: int = -1
         self.gripper_cmd: str | None = None
         self._prev: tuple[Observation, Action] | None = None
+        self._stepped = ""  # the virtual goal whose learner ran this tick
         self.stats = {"ticks": 0, "errors": 0, "successes": 0, "failures": 0, "aborted": 0}
 
     # --- helpers ----------------------------------------------------------------------
@@ -368,8 +369,10 @@ class Executive:
         """One tick; ``goal_id`` None means the motivation state's selected goal."""
         t0 = time.perf_counter()
         self.stats["ticks"] += 1
+        self._stepped = ""
         try:
             out = self._step(obs, goal_id)
+            self._watch(obs)
         except Exception as exc:  # noqa: BLE001 - the executive never crashes
             self.stats["errors"] += 1
             log.exception("executive step failed at tick %d", obs.tick)
@@ -384,6 +387,20 @@ class Executive:
         self._prev = (obs, out.action)
         out.step_ms = (time.perf_counter() - t0) * 1000
         return out
+
+    def _watch(self, obs: Observation) -> None:
+        """Every unretired virtual goal's utility model learns from this tick's sample, also
+        while another policy runs (off-policy: the robot's own samples, e.g. a grasp made by
+        the reflex while practising a push); the one that ran this tick has its sample."""
+        if self.knowledge is not None:
+            for g in self.knowledge.virtual_goals():
+                if g.id not in self.learners:
+                    self.learners[g.id] = UtilityLearner(self.kin, g.id, g, self.cfg)
+        achieved = set(obs.motivation.achieved) if obs.motivation is not None else set()
+        retired = self.knowledge.retired_ids() if self.knowledge is not None else set()
+        for gid, lr in self.learners.items():
+            if gid != self._stepped and gid not in retired:
+                lr.watch(obs, gid in achieved)
 
     def _learn(self, obs: Observation) -> WorldModelError | None:
         if self._prev is None:
@@ -415,9 +432,6 @@ class Executive:
 
         if cur is not None and cur.goal in achieved:
             cur.achieved = True
-        for gid, lr in self.learners.items():  # a reach in the tick motivation switched away
-            if gid in achieved and not (cur is not None and cur.goal == gid == goal_id):
-                lr.credit(obs, obs.tick)
         # --- preemption ---
         if cur is not None and cur.goal != goal_id and cur.then is None:
             sk = cur.skill
@@ -466,6 +480,7 @@ class Executive:
             res = self._explore(obs, cur)
         elif cur.kind == "utility_model":
             res = self.learners[cur.goal].step(obs, cur.goal in achieved, wm)
+            self._stepped = cur.goal
         else:
             assert cur.skill is not None
             res = cur.skill.step(obs)
