@@ -155,7 +155,7 @@ def run_experiment(
 
 def _all_retired(obs: Observer, parts: list[str]) -> bool:
     preds = [str(e.get("detail", {}).get("predicate", "")) for e in obs.snapshot().motivation_events
-             if e.get("kind") == "virtual_goal_retired"]
+             if e.get("kind") == "virtual_goal_retired" and e.get("detail", {}).get("mastered", 1.0) > 0.5]
     return all(any(p in q for q in preds) for p in parts)
 
 

@@ -209,7 +209,8 @@ class Motivation:
             events.append(
                 MotivationEvent(tick=tick, kind="virtual_goal_retired", goal_id=g.id,
                                 drive=self.cfg.effectance.drive,
-                                detail={"predicate": g.predicate, "error": round(err, 6)})
+                                detail={"predicate": g.predicate, "error": round(err, 6),
+                                        "mastered": float(self.effectance.mastered(g))})
             )
         # the world model's error for the transition into tick k arrives after percept k
         # (the executive computes it from that percept): an effect is looked for one step
