@@ -22,7 +22,7 @@ from experiments.plots import plot_timeline, plot_utility_surfaces
 def classify_skill(predicate: str) -> str:
     """push or grasp, from the virtual goal's predicate (what effect it stands for)."""
     p = predicate.replace(" ", "")
-    if "holding" in p or "piece_in_gripper" in p:
+    if "delta(holding)" in p or "piece_in_gripper" in p:
         return "grasp"
     if "gripper_speed" in p or "moved" in p or "focus_distance" in p:
         return "push"
@@ -95,7 +95,9 @@ def learned_models(run_dir: Path) -> list[dict[str, Any]]:
             predicate = goal.predicate if goal else ""
             out.append({"model": full, "goal": m.goal, "predicate": predicate,
                         "origin": goal.origin if goal else "", "skill": classify_skill(predicate),
-                        "retired": goal.retired if goal else False})
+                        "retired": goal.retired if goal else False,
+                        # retired because mastered, not dropped as unreachable
+                        "mastered": bool(goal and goal.retired and "[abandoned]" not in goal.doc)})
         return out
     finally:
         store.close()
@@ -111,14 +113,15 @@ def bootstrap_summary(data: dict[str, Any], run_dir: Path) -> dict[str, Any]:
     created = [e for e in ev if e["kind"] == "virtual_goal_created"]
     retired = [e for e in ev if e["kind"] == "virtual_goal_retired"]
     created_at = {e["goal_id"]: e["tick"] for e in created}
-    retired_at = {e["goal_id"]: e["tick"] for e in retired}
+    retired_at = {e["goal_id"]: e["tick"] for e in retired if e.get("detail", {}).get("mastered", 1.0) > 0.5}
     for entry in models:
         um = UtilityModel.from_model(entry["model"])
         skill = entry["skill"]
         check = push_shape_ok(um.value) if skill == "push" else grasp_shape_ok(um.value)
         skills.setdefault(skill, []).append({
             "model": entry["model"].id, "goal": entry["goal"], "predicate": entry["predicate"],
-            "retired": entry["retired"], "samples": entry["model"].stats.get("samples", 0),
+            "retired": entry["retired"], "mastered": entry["mastered"],
+            "samples": entry["model"].stats.get("samples", 0),
             "reached": entry["model"].stats.get("reached", 0),
             "created_tick": created_at.get(entry["goal"]), "retired_tick": retired_at.get(entry["goal"]),
             "shape": check,
@@ -132,7 +135,7 @@ def bootstrap_summary(data: dict[str, Any], run_dir: Path) -> dict[str, Any]:
         plot_training_curves(curves, run_dir / "fig7_training_curves.png")
 
     def learned(skill: str) -> bool:
-        return any(s["shape"]["ok"] and s["retired"] for s in skills.get(skill, []))
+        return any(s["shape"]["ok"] and s["mastered"] for s in skills.get(skill, []))
 
     def retired_tick(skill: str) -> int | None:
         ticks = [s["retired_tick"] for s in skills.get(skill, []) if s["retired_tick"] is not None]

@@ -19,5 +19,6 @@ stack:
       # retirement: 5 reaches within 50 steps while the world model predicted, on average,
       # more than half of each reach's effect (normalized error < 0.5; services/motivation/effectance.py)
       set: ["drives=experiments/bootstrap/drives.yaml", "graph_file=experiments/bootstrap/ltm.yaml", "seed={seed}",
-            "effectance.retire_error=0.5", "effectance.retire_reaches=5", "effectance.retire_window=50"]
+            "effectance.retire_error=0.5", "effectance.retire_reaches=5", "effectance.retire_window=50",
+            "effectance.abandon_after=80"]  # a goal not reached for 80 steps is dropped (not mastered)
     - service: policies

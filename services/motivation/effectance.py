@@ -29,7 +29,10 @@ manages virtual goals (sections 3.2 and 4.2):
   is retired (goal ``retired`` in LTM, event). The error of a reach is the one the executive
   reports for that very tick (it arrives one step later, as for effects; a reach without
   one for ``stale_ticks`` steps takes the error current at the reach). The utility model
-  learned for it is kept in LTM by the executive as a skill.
+  learned for it is kept in LTM by the executive as a skill. A goal not reached for
+  ``abandon_after`` steps is dropped (retired with ``[abandoned]`` in its doc, event detail
+  ``mastered`` 0): an effect the robot cannot reproduce now stops being interesting (3.2:
+  a goal "for a limited period").
 * scalars of object motion (:class:`ObjectMotion`): which object moved, how far, how near
   the gripper was, and the class of the object nearest to the gripper (``near_class``: the
   grasp region names the object that was caught, not the attention focus).
@@ -49,6 +52,8 @@ import msgspec
 from motive.expr import ExprError, compile_expr
 from motive.messages import PerceivedObject, Percept, WorldModelError
 from motive.messages.ltm import Goal
+
+ABANDONED = "[abandoned]"  # in the doc of a virtual goal dropped without being mastered
 
 
 class EffectSpec(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
@@ -103,6 +108,10 @@ class EffectanceConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True)
     # a retired goal's point does not become a virtual goal again for this many steps
     recreate_after: int = 100
     interest_half_life: float = 150.0
+    # a virtual goal not reached for this many steps (since it was made or last reached) is
+    # dropped as not learnable now: retired in LTM with "[abandoned]" in its doc, not mastered
+    # (0 = never)
+    abandon_after: int = 0
 
 
 @dataclass
@@ -112,6 +121,7 @@ class VirtualGoalState:
     reaches: deque[int] = field(default_factory=deque)  # ticks of the last reaches
     errors: deque[float] = field(default_factory=deque)  # error at each of those reaches
     pending: list[tuple[int, float]] = field(default_factory=list)  # (reach tick, error then)
+    progress: int = -1  # tick it was made or last reached
 
 
 class _Env(dict):
@@ -236,7 +246,7 @@ class Effectance:
                 created_tick=tick,
                 doc=f"unpredicted {spec.name} effect at tick {tick} (prediction error {error:.3g})",
             )
-            self.active[gid] = VirtualGoalState(goal, interest=error)
+            self.active[gid] = VirtualGoalState(goal, interest=error, progress=tick)
             return goal
         return None
 
@@ -248,8 +258,11 @@ class Effectance:
         fade = 0.5 ** (1.0 / self.cfg.interest_half_life) if self.cfg.interest_half_life > 0 else 1.0
         for gid, st in list(self.active.items()):
             st.interest *= fade
+            if st.progress < 0:
+                st.progress = tick  # adopted after a restart
             if gid in reached:
                 st.pending.append((tick, error))
+                st.progress = tick
             still = []
             for t, e_then in st.pending:  # the error of tick t arrives after percept t
                 e = self.error_of(t)
@@ -271,7 +284,17 @@ class Effectance:
                     out.append(msgspec.structs.replace(st.goal, retired=True))
                     self.retired_at[st.goal.predicate] = tick
                     del self.active[gid]
+                    continue
+            if self.cfg.abandon_after > 0 and tick - st.progress > self.cfg.abandon_after:
+                out.append(msgspec.structs.replace(st.goal, retired=True, doc=f"{st.goal.doc} {ABANDONED}"))
+                self.retired_at[st.goal.predicate] = tick
+                del self.active[gid]
         return out
+
+    @staticmethod
+    def mastered(goal: Goal) -> bool:
+        """A retired virtual goal that was learned (not abandoned)."""
+        return goal.retired and ABANDONED not in goal.doc
 
     def reach_errors(self) -> dict[str, list[tuple[int, float]]]:
         """(tick, error) of the counted reaches of each active virtual goal (diagnostics)."""

@@ -50,6 +50,15 @@ class Knowledge:
     def policy(self, policy_id: str) -> Policy | None:
         return self.policies.get(policy_id)
 
+    def virtual_goals(self) -> list[Goal]:
+        """The unretired virtual goals (section 4.2: each has a utility model to learn)."""
+        with self._lock:
+            return [g for g in self.goals.values() if g.origin == "virtual" and not g.retired]
+
+    def retired_ids(self) -> set[str]:
+        with self._lock:
+            return {g.id for g in self.goals.values() if g.retired}
+
     def contexts_for(self, goal_id: str) -> list[ContextStat]:
         with self._lock:
             return [c for (g, _, _), c in self.contexts.items() if g == goal_id]

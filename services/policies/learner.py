@@ -95,6 +95,15 @@ class UtilityLearner:
         self.last_tick = -10**9
         return True
 
+    def watch(self, obs: Observation, achieved: bool) -> None:
+        """A sample of a tick in which another policy ran (off-policy, the robot's own)."""
+        f = self.features(obs)
+        if f is None:
+            return
+        self.um.observe(f[0], f[1], achieved)
+        if self.um.samples:
+            self.um.train(steps=5)
+
     def step(self, obs: Observation, achieved: bool, wm: WorldModelError | None) -> StepResult:
         self.steps += 1
         self.last_tick = obs.tick

@@ -68,3 +68,15 @@ def test_object_motion_reports_the_class_nearest_to_the_gripper():
     assert out["near_class"] == "box"  # areas are places, not objects
     out = om.step(Percept(tick=1, stamp=1.0, scalars={}, objects=[], humans=[]))
     assert out["near_class"] == ""
+
+
+def test_a_goal_never_reached_again_is_abandoned_not_mastered():
+    eff = Effectance(EffectanceConfig(abandon_after=20))
+    g = eff.detect(1, PUSH, None, 0.9)
+    assert eff.update(10, {g.id}, 0.9) == []  # reached once (not predicted)
+    for t in range(11, 31):
+        assert eff.update(t, set(), 0.0) == []
+    out = eff.update(31, set(), 0.0)
+    assert [r.id for r in out] == [g.id] and out[0].retired and not Effectance.mastered(out[0])
+    assert not eff.active
+    assert eff.detect(40, PUSH, None, 0.9) is None  # not made again at once
