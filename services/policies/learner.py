@@ -82,19 +82,6 @@ class UtilityLearner:
         mid = np.array(o.position, dtype=float) - np.array([0.0, 0.0, 0.5 * o.size[2]])
         return float(np.linalg.norm(mid - obs.tool))
 
-    def credit(self, obs: Observation, tick: int, window: int = 3) -> bool:
-        """The goal was reached although this learner no longer runs (motivation switched the
-        goal in the very tick it was reached): close its trace as reached, if it ran lately."""
-        if not self.um.trace or tick - self.last_tick > window:
-            self.um.trace = []
-            return False
-        f = self.features(obs)
-        if f is None:
-            return False
-        self.um.observe(f[0], f[1], True)
-        self.last_tick = -10**9
-        return True
-
     def watch(self, obs: Observation, achieved: bool) -> None:
         """A sample of a tick in which another policy ran (off-policy, the robot's own)."""
         f = self.features(obs)
