@@ -1,6 +1,8 @@
 """grasp_object: approach above the object, descend, close on the range sensor, lift.
 
-Phases: approach -> descend -> close -> lift, one tick each when nothing goes wrong. The
+Phases: approach -> descend -> close -> lift, one tick each when nothing goes wrong (a
+``look`` first when the object is not in view: the arm moves up and back out of the ceiling
+camera's line of sight once, then the object must be seen). The
 close-gripper reflex fires when ``sensors/range/<side>`` reports an object between the
 pads (or when the descent arrived). Success when the gripper reports holding after the
 close; that tick's motion is the lift (straight up), which the robot executes whatever
@@ -58,14 +60,29 @@ class GraspObject(Skill):
         xy = self.obj_pos[:2] + (back / n * self.cfg.occlusion_radius * 1.5 if n > 1e-6 else 0.0)
         return np.array([xy[0], xy[1], self.obj_pos[2] + self.cfg.approach_height])
 
+    def look_point(self, obs: Observation) -> np.ndarray:
+        """Up and back towards the robot, out of the ceiling camera's line of sight (kept once set)."""
+        if self.target is not None and self.phase == "look":
+            return self.target
+        back = self.kin.ready_pos[:2] - obs.tool[:2]
+        n = float(np.linalg.norm(back))
+        xy = obs.tool[:2] + (back / n * min(n, self.cfg.occlusion_radius * 1.5) if n > 1e-6 else 0.0)
+        return np.array([xy[0], xy[1], max(float(obs.tool[2]), float(self.kin.ready_pos[2]) - 0.1) + 0.03])
+
     def above(self) -> np.ndarray:
         assert self.obj_pos is not None
         return np.array([self.obj_pos[0], self.obj_pos[1], self.obj_pos[2] + self.cfg.approach_height])
 
     def _step(self, obs: Observation) -> StepResult:
-        if self.phase == "start":
+        if self.phase in ("start", "look"):
             if obs.holding:
                 return self.failure(self.hold(obs), "gripper already holding something")
+            if self.find(obs, self.cls, self.track_id) is None and self.phase == "start":
+                # not in view: the arm may hide it (a piece just put down below it); look once
+                self.set_phase("look")
+                return self.running(self.move(obs, self.look_point(obs), gripper="open"), "not in view, looking")
+            if self.phase == "look" and not self.arrived(obs) and self.find(obs, self.cls, self.track_id) is None:
+                return self.running(self.move(obs, self.look_point(obs), gripper="open"), "not in view, looking")
             self._update_object(obs, required=True)
             self.set_phase("approach")
             return self.running(self.move(obs, self.above(), gripper="open"))
