@@ -1,7 +1,8 @@
 """Whole-stack speed: the operational experiment's real-time factor and where the CPU goes.
 
 Runs `motive run operational` (the real stack under supervisord, lockstep) for --steps
-ticks per variant, then reads every service's CPU time from /proc before the stack stops.
+ticks per variant and reads every service's CPU time from /proc once tick 25 is out and
+again before the stack stops (the difference: CPU per tick without start-up).
 Prints, per variant, the real-time factor (robot seconds per wall second; a tick is 1 s of
 robot time) with and without start-up, and the CPU milliseconds per tick of each process.
 Variants (alternated, --rounds times each, so machine load hits them alike):
@@ -22,6 +23,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
@@ -83,30 +85,56 @@ def pace(log: Path) -> dict[str, float]:
             "sim rest": (cpu - phys - rend) / n}
 
 
+def pids(run_dir: Path) -> dict[str, int]:
+    status = subprocess.run(
+        [sys.executable, "-m", "supervisor.supervisorctl", "-c", str(run_dir / "supervisord.conf"),
+         "status"], capture_output=True, text=True, timeout=30).stdout
+    out = {}
+    for line in status.splitlines():
+        parts = line.split()
+        if "pid" in parts:
+            out[parts[0]] = int(parts[parts.index("pid") + 1].rstrip(","))
+    return out
+
+
 def run_once(steps: int, record: bool, sets: list[str]) -> dict:
+    """One run; CPU per tick is counted from the simulator's first pace log (tick 25) to the end,
+    so start-up (imports, URDF, models) is left out."""
     exp = load_experiment(EXPERIMENTS["operational"])
     exp.record = record
     usage: dict[str, tuple[float, float]] = {}
     out: dict = {}
+    start: dict[str, float] = {}
+    stop = threading.Event()
+
+    def mark_start(run_dir: Path) -> None:  # CPU of every process once tick 25 is out
+        log = run_dir / "logs" / "sim_baxter.log"
+        while not stop.wait(0.2):
+            if log.exists() and PACE.search(log.read_text(errors="replace")):
+                for name, pid in pids(run_dir).items():
+                    start[name] = cpu_seconds(pid)
+                start["sim threads"] = sum(thread_cpu(pid).values()) - thread_cpu(pid).get("main", 0.0) \
+                    if (pid := pids(run_dir).get("sim_baxter")) else 0.0
+                return
 
     def sample(run_dir: Path) -> None:
-        status = subprocess.run(
-            [sys.executable, "-m", "supervisor.supervisorctl", "-c", str(run_dir / "supervisord.conf"),
-             "status"], capture_output=True, text=True, timeout=30).stdout
-        for line in status.splitlines():
-            parts = line.split()
-            if "pid" in parts:
-                pid = int(parts[parts.index("pid") + 1].rstrip(","))
-                usage[parts[0]] = (cpu_seconds(pid), rss_mib(pid))
-                if parts[0] == "sim_baxter":
-                    out["sim threads"] = thread_cpu(pid)
+        stop.set()
+        for name, pid in pids(run_dir).items():
+            usage[name] = (cpu_seconds(pid) - start.get(name, 0.0), rss_mib(pid))
+            if name == "sim_baxter":
+                th = thread_cpu(pid)
+                out["sim other"] = sum(th.values()) - th.get("main", 0.0) - start.get("sim threads", 0.0)
         out.update(pace(run_dir / "logs" / "sim_baxter.log"))
 
     with tempfile.TemporaryDirectory() as tmp:
-        result = run_experiment(exp, Path(tmp) / "bench", seed=1, progress=False, steps=steps,
+        run_dir = Path(tmp) / "bench"
+        watcher = threading.Thread(target=mark_start, args=(run_dir,), daemon=True)
+        watcher.start()
+        result = run_experiment(exp, run_dir, seed=1, progress=False, steps=steps,
                                 service_sets={"sim_baxter": sets}, before_stop=sample)
-    out.update(steps=max(1, result.steps_done), wall=result.wall_seconds, rtf=result.rtf, usage=usage,
-               load=os.getloadavg()[0])
+        stop.set()
+    counted = max(1, result.steps_done - (25 if start else 0))
+    out.update(steps=counted, wall=result.wall_seconds, rtf=result.rtf, usage=usage, load=os.getloadavg()[0])
     return out
 
 
@@ -134,10 +162,7 @@ def main() -> int:
         m["rtf"] = statistics.median(r["rtf"] for r in rs)
         for k in ("steady", "sim physics", "sim rendering", "sim rest"):
             m[k] = statistics.median(r[k] for r in rs)
-        th = [r.get("sim threads", {}) for r in rs]
-        m["sim main thread"] = statistics.median(1000 * t.get("main", 0.0) / r["steps"] for t, r in zip(th, rs, strict=True))
-        m["sim other threads"] = statistics.median(
-            1000 * (sum(t.values()) - t.get("main", 0.0)) / r["steps"] for t, r in zip(th, rs, strict=True))
+        m["sim other threads"] = statistics.median(1000 * r.get("sim other", 0.0) / r["steps"] for r in rs)
         m["load"] = statistics.median(r["load"] for r in rs)
         for p in procs:
             m[p] = statistics.median(1000 * r["usage"].get(p, (0.0, 0.0))[0] / r["steps"] for r in rs)
@@ -156,7 +181,6 @@ def main() -> int:
     rows += [("CPU ms/tick all", "all", "{:.1f}"), ("RSS MiB all", "all rss", "{:.0f}"),
              ("sim_baxter: physics", "sim physics", "{:.1f}"), ("sim_baxter: rendering", "sim rendering", "{:.1f}"),
              ("sim_baxter: rest (bus, logic)", "sim rest", "{:.1f}"),
-             ("sim_baxter: main thread", "sim main thread", "{:.1f}"),
              ("sim_baxter: other threads (zenoh)", "sim other threads", "{:.1f}")]
     for label, key, fmt in rows:
         print(f"{label:32s}" + "".join(f"{fmt.format(med[n][key]):>{w}s}" for n in names))
