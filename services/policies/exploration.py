@@ -31,6 +31,8 @@ from services.policies.types import Action, Observation, StepResult
 
 log = logging.getLogger("policies.exploration")
 
+MAX_JOINT_STEP = 1.2  # rad: a one-tick motion that turns a joint more is a posture change, not a step
+
 NoveltyFn = Callable[[list[str], list[list[float]]], "list[float] | None"]
 
 
@@ -169,6 +171,8 @@ class Explorer:
                 res = self.kin.ik(t, 0.0, seed=obs.q)
             except IKError:
                 continue
+            if float(np.max(np.abs(res.q - obs.q))) > MAX_JOINT_STEP:
+                continue  # another arm posture: the swing would sweep the table
             p = preds[int(k)]
             self.buffer.append(np.array([p["tool_x"], p["tool_y"], p["tool_z"]]
                                         + [p.get(n, 0.0) for n in self.cfg.variables]))
