@@ -86,11 +86,19 @@ def sweep(argv: list[str]) -> int:
     p.add_argument("--scenarios", default="none,verifier,collector,both")
     p.add_argument("--scale", type=float, default=1.0,
                    help="multiply every coefficient (the law depends only on their order)")
+    p.add_argument("--service-set", action="append", default=[], metavar="SERVICE:KEY=VALUE",
+                   help="override a service config field in every run of the sweep")
     args = p.parse_args(argv)
     from experiments.sweep import run_sweep
 
+    try:
+        sets = _service_sets(args.service_set)
+    except cfgmod.ConfigError as exc:
+        print(f"motive sweep: {exc}", file=sys.stderr)
+        return 2
     ok = run_sweep(
         out=Path(args.out), steps=args.steps, seed=args.seed, jobs=args.jobs,
         cases=list(args.cases), scenarios=args.scenarios.split(","), scale=args.scale,
+        extra_sets=sets,
     )
     return 0 if ok else 1

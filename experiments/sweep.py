@@ -71,7 +71,7 @@ def case_overrides(case: str, scenario: str, scale: float) -> dict[str, list[str
 
 def run_sweep(
     out: Path, steps: int, seed: int, jobs: int, cases: list[str], scenarios: list[str],
-    scale: float = 1.0,
+    scale: float = 1.0, extra_sets: dict[str, list[str]] | None = None,
 ) -> bool:
     from experiments.plots import plot_fig9
     from experiments.runner import load_experiment, run_experiment
@@ -85,8 +85,11 @@ def run_sweep(
     rows: list[dict[str, Any]] = []
 
     def one(case: str, scenario: str) -> dict[str, Any]:
+        sets = case_overrides(case, scenario, scale)
+        for service, assignments in (extra_sets or {}).items():
+            sets.setdefault(service, []).extend(assignments)
         result = run_experiment(
-            exp, out / f"{case}-{scenario}", seed, case_overrides(case, scenario, scale),
+            exp, out / f"{case}-{scenario}", seed, sets,
             progress=False, steps=steps,
         )
         row = {"case": case, "scenario": scenario, **count_summary(result.timeline.to_data()),
@@ -111,7 +114,7 @@ def run_sweep(
         table.append({"case": case, "coefficients": CASES[case], "predicted": pred,
                       "measured": meas, "agrees": pred == meas})
     (out / "sweep.json").write_text(json.dumps({"runs": rows, "cases": table, "law_holds": law_holds,
-                                                "scale": scale}, indent=2))
+                                                "scale": scale, "service_sets": extra_sets or {}}, indent=2))
     plot_fig9(rows, out / "fig9.png")
     lines = ["| case | task | human | energy | predicted | measured | assembled | verified "
              "| basket | dark fraction |", "|---|---|---|---|---|---|---:|---:|---:|---:|"]
