@@ -87,6 +87,13 @@ def pushes_outward(obs: Observation, target: np.ndarray, centre: tuple[float, fl
     return False
 
 
+def swings(obs: Observation, q: np.ndarray, target: np.ndarray, table_z: float, low: float = 0.08) -> bool:
+    """A one-tick motion to ``q`` that turns a joint more than MAX_JOINT_STEP (another arm
+    posture) while the tool is, or goes, within ``low`` of the table: it would sweep it."""
+    near = min(float(obs.tool[2]), float(target[2])) < table_z + low
+    return near and float(np.max(np.abs(np.asarray(q) - obs.q))) > MAX_JOINT_STEP
+
+
 def local_novelty(buffer: list[np.ndarray], cands: np.ndarray, n: float) -> np.ndarray:
     """Nov_k = 1/M sum_i dist(s_k, s_i)^n, normalized to [0, 1] over the candidates."""
     if not buffer:
@@ -165,14 +172,16 @@ class Explorer:
         nov, source = self.score(obs, preds)
         centre = (0.5 * sum(self.cfg.x_range), 0.5 * sum(self.cfg.y_range))
         order = [k for k in np.argsort(-nov) if not pushes_outward(obs, cands[int(k)], centre)]
+        swung, tz = False, self.table_z(obs)
         for k in order[: self.cfg.max_ik]:  # bounded: a failing IK costs tens of ms
             t = cands[int(k)]
             try:
                 res = self.kin.ik(t, 0.0, seed=obs.q)
             except IKError:
                 continue
-            if float(np.max(np.abs(res.q - obs.q))) > MAX_JOINT_STEP:
-                continue  # another arm posture: the swing would sweep the table
+            if swings(obs, res.q, t, tz):
+                swung = True
+                continue  # another arm posture, near the table: the swing would sweep it
             p = preds[int(k)]
             self.buffer.append(np.array([p["tool_x"], p["tool_y"], p["tool_z"]]
                                         + [p.get(n, 0.0) for n in self.cfg.variables]))
@@ -181,4 +190,8 @@ class Explorer:
                                     "predicted": {n: p.get(n, 0.0) for n in self.cfg.variables}})
             act = Action(arm=res.q, speed=self.cfg.speed, tool_target=t)
             return StepResult(act, "explore", "running", f"novelty {nov[int(k)]:.2f} ({source})")
+        if swung:  # up to the ready pose, from where the posture can change safely
+            return StepResult(Action(arm=self.kin.ready.copy(), speed=self.cfg.speed,
+                                     tool_target=self.kin.ready_pos.copy()), "explore", "running",
+                              "posture change: to the ready pose")
         return StepResult(Action(arm=obs.q.copy()), "explore", "running", "no reachable candidate")

@@ -25,7 +25,7 @@ import numpy as np
 
 from motive.messages import WorldModelError
 from motive.messages.ltm import Policy
-from services.policies.exploration import MAX_JOINT_STEP, pushes_outward
+from services.policies.exploration import pushes_outward, swings
 from services.policies.kinematics import ArmKinematics, IKError
 from services.policies.types import Action, Observation, StepResult
 from services.policies.utility import UtilityModel
@@ -152,8 +152,8 @@ class UtilityLearner:
                 res = self.kin.ik(cands[k], 0.0, seed=obs.q)
             except IKError:
                 continue
-            if float(np.max(np.abs(res.q - obs.q))) > MAX_JOINT_STEP:
-                continue  # another arm posture: the swing would sweep the table
+            if swings(obs, res.q, cands[k], table):
+                continue  # another arm posture near the table: the swing would sweep it
             self.last_u = float(self.um.value(*preds[k])[0])
             act = Action(arm=res.q, speed=0.5, tool_target=cands[k],
                          gripper=self._fingers(obs))
