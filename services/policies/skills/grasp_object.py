@@ -61,13 +61,12 @@ class GraspObject(Skill):
         return np.array([xy[0], xy[1], self.obj_pos[2] + self.cfg.approach_height])
 
     def look_point(self, obs: Observation) -> np.ndarray:
-        """Up and back towards the robot, out of the ceiling camera's line of sight (kept once set)."""
+        """Up, and back towards the robot along x only (never sideways over the areas), out of the
+        ceiling camera's line of sight (kept once set)."""
         if self.target is not None and self.phase == "look":
             return self.target
-        back = self.kin.ready_pos[:2] - obs.tool[:2]
-        n = float(np.linalg.norm(back))
-        xy = obs.tool[:2] + (back / n * min(n, self.cfg.occlusion_radius * 1.5) if n > 1e-6 else 0.0)
-        return np.array([xy[0], xy[1], max(float(obs.tool[2]), float(self.kin.ready_pos[2]) - 0.1) + 0.03])
+        x = max(float(obs.tool[0]) - self.cfg.occlusion_radius * 1.5, float(self.kin.ready_pos[0]) - 0.1)
+        return np.array([x, float(obs.tool[1]), max(float(obs.tool[2]) + 0.05, float(self.kin.ready_pos[2]))])
 
     def above(self) -> np.ndarray:
         assert self.obj_pos is not None
