@@ -172,12 +172,14 @@ class UtilityLearner:
         return t
 
     def _fingers(self, obs: Observation) -> str | None:
-        """Closed for a push; otherwise open (after a push, or a catch that failed and is not
-        between the pads any more), so the reflex can close them on the object."""
+        """Closed for a push (kept open while something is still between them: closing would
+        grasp it, e.g. right after the reflex let go of it); otherwise open (after a push, or
+        a catch that failed and is not between the pads any more), so the reflex can close
+        them on the object."""
         if obs.holding:
             return None
         if self.effect == "push":
-            return "close"
+            return "open" if obs.between_pads and obs.gripper_open else "close"
         if not obs.gripper_open and not obs.between_pads:
             return "open"
         return None

@@ -32,7 +32,8 @@ def test_targets_stay_in_the_workspace_and_pushes_go_towards_its_middle(kin):
         assert t[2] <= TABLE_Z + 0.2 + 1e-9
         if res.phase == "learn":
             assert not pushes_outward(obs, t, centre)
-            assert res.action.gripper in ("close", None)  # a push is made with closed fingers
+            # a push is made with closed fingers (open only to let go of what is between them)
+            assert res.action.gripper in ("close", None) or obs.between_pads
         obs = w.advance(res.action)
     x, y = w.objects[0].xy
     assert np.hypot(x - centre[0], y - centre[1]) <= np.hypot(0.80 - centre[0], -0.05 - centre[1]) + 0.02
