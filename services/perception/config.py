@@ -136,6 +136,10 @@ class Config(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     keep_occluded: bool = True  # keep objects hidden by the arm (and the held one) in the scene
     occlusion_margin: float = 0.03  # m, something this much nearer than an object hides it
     region_keep: float = 0.8  # a partly hidden region showing less than this of its area keeps its extent
+    # below this light estimate a frame cannot tell colours apart (docs/perception.md, "Darkness
+    # costs sight": brick recall 0.84 at 0.20, 0.39 at 0.15): remembered objects that depth
+    # still shows in place are kept instead of being dropped as unseen. 0 turns it off
+    keep_in_dark_below: float = 0.25
     objects: ObjectsConfig = msgspec.field(default_factory=ObjectsConfig)
     tracking: TrackingConfig = msgspec.field(default_factory=TrackingConfig)
     attention: AttentionConfig = msgspec.field(default_factory=AttentionConfig)

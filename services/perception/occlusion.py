@@ -8,6 +8,11 @@ the primary gripper is carried with the gripper tip (so a piece released over th
 area is in storage at once, even while the hand still hides it). A single-instance region
 (storage area, assembly area, basket) that shows less than ``region_keep`` of its
 remembered area while part of its remembered hull is covered keeps its remembered extent.
+
+A frame too dark to tell colours apart (the light estimate below ``keep_in_dark_below``) is
+no evidence that a remembered object is gone: it is kept as long as the depth image still
+shows something at its height where it was (depth does not need visible light). Objects
+that first appear in the dark are not seen: their colour is unknown.
 """
 
 from __future__ import annotations
@@ -31,6 +36,17 @@ def covered(cam: CameraModel, depth: np.ndarray, pos: np.ndarray, margin: float)
     win = depth[max(0, y - 1) : y + 2, max(0, x - 1) : x + 2]
     win = win[np.isfinite(win) & (win > 0)]
     return bool(win.size and float(np.median(win)) < d - margin)
+
+
+def still_there(cam: CameraModel, depth: np.ndarray, pos: np.ndarray, margin: float) -> bool:
+    """True if the depth at ``pos`` is at its height or nearer (the object or a cover), not the table."""
+    u, v, d = cam.project(pos)
+    if d <= 0 or not (0 <= u < cam.width and 0 <= v < cam.height):
+        return False
+    x, y = int(u), int(v)
+    win = depth[max(0, y - 1) : y + 2, max(0, x - 1) : x + 2]
+    win = win[np.isfinite(win) & (win > 0)]
+    return bool(win.size and float(np.median(win)) < d + 0.5 * margin)
 
 
 class SceneMemory:
@@ -76,8 +92,13 @@ class SceneMemory:
         return bool(above.sum() > 0.05 * max(1, mask.sum()))
 
     def carry(self, scene: list[SceneObject], tracker: Tracker, cam: CameraModel, depth: np.ndarray,
-              held_id: int, holding: bool, tip: np.ndarray | None, table_z: float) -> list[SceneObject]:
-        """Add the remembered objects that are hidden (or held) to ``scene``; remember the result."""
+              held_id: int, holding: bool, tip: np.ndarray | None, table_z: float,
+              dark: bool = False) -> list[SceneObject]:
+        """Add the remembered objects that are hidden (or held) to ``scene``; remember the result.
+
+        ``dark``: the frame is too dark to see colours; remembered objects that depth still
+        shows in place are kept.
+        """
         seen = {o.track_id for o in scene}
         out = list(scene)
         for tid in list(tracker.tracks):
@@ -94,7 +115,9 @@ class SceneMemory:
                 o.held = True
                 tracker.touch(tid, o.position)
                 out.append(o)
-            elif covered(cam, depth, old.position, self.margin):
+            elif covered(cam, depth, old.position, self.margin) or (
+                dark and still_there(cam, depth, old.position, self.margin)
+            ):
                 o = copy.copy(old)
                 o.pixels = 0
                 o.held = False

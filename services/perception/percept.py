@@ -215,14 +215,14 @@ class PerceptionCore:
                 o.track_id = i
             live = [(t.track_id, t.cls, t.position) for t in self.tracker.tracks.values()]
             self.grasp.update(holding, primary_tip, scene, live)
+            self._light = lightmod.estimate(lightmod.brightness(stats, cfg.light.source), cfg.light)
             if cfg.keep_occluded:
                 scene = self.memory.carry(
                     scene, self.tracker, cam, depth, self.grasp.held_id, holding, primary_tip,
-                    stats["table_z"],
+                    stats["table_z"], dark=self._light < cfg.keep_in_dark_below,
                 )
             membership(scene, cam)
             self._scene = scene
-            self._light = lightmod.estimate(lightmod.brightness(stats, cfg.light.source), cfg.light)
         else:
             # no new frame: keep the last scene; the gripper state still moves on
             live = [(t.track_id, t.cls, t.position) for t in self.tracker.tracks.values()]
