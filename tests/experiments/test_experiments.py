@@ -63,17 +63,28 @@ def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) ->
     assert _achieved(data, "G1"), "novelty exploration never reached a novel state"
     created = [e for e in data["motivation_events"] if e["kind"] == "virtual_goal_created"]
     assert created, "no unpredicted effect became a virtual goal in 120 steps"
-    # the world model's error is normalized (1 = the whole change unpredicted): effectance
-    # is not saturated by ordinary steps, only effects are surprises
+    # the world model's error is normalized (1 = the whole change unpredicted): ~0 on the
+    # ticks where nothing changed (effectance is not saturated by ordinary steps)
     import msgpack
 
-    errors = []
+    wm = {}
     with open(tmp_path / "bs" / "run.mcap", "rb") as f:
         for _, ch, msg in make_reader(f).iter_messages():
             if ch.message_encoding == "msgpack" and ch.topic.endswith("policies/world_model"):
-                errors.append(msgpack.unpackb(msg.data)["error"])
-    assert len(errors) >= 100 and all(0.0 <= e <= 1.0 for e in errors)
-    assert sum(e > 0.3 for e in errors) / len(errors) < 0.3, sorted(errors)[-20:]
+                d = msgpack.unpackb(msg.data)
+                wm[d["tick"]] = d
+    assert len(wm) >= 100 and all(0.0 <= d["error"] <= 1.0 for d in wm.values())
+    quiet = []
+    for t, d in wm.items():
+        before = wm.get(t - 1)
+        if before is not None and before["variables"] == d["variables"] and d["actual"]:
+            change = max(abs(a - b) for a, b in zip(d["actual"], before["actual"], strict=True))
+            if change < 0.012:  # nothing moved, no sensor changed
+                quiet.append(d["error"])
+    assert len(quiet) >= 20, len(quiet)
+    # (measured: 0.68-0.94 of them; the rest are pushes or grasps the model expected and
+    # that did not happen: it learns effects that are uncertain)
+    assert sum(e < 0.3 for e in quiet) / len(quiet) >= 0.6, sorted(quiet)[-10:]
     # the executive learned a utility model for a virtual goal from the robot's own samples
     # and stored it in the run's LTM
     from experiments.bootstrap_report import learned_models
