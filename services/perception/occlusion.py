@@ -27,26 +27,28 @@ from services.perception.objects import CameraModel
 from services.perception.tracking import Tracker
 
 
-def covered(cam: CameraModel, depth: np.ndarray, pos: np.ndarray, margin: float) -> bool | None:
-    """True if something is in front of ``pos``; None if ``pos`` is outside the image."""
+def depth_at(cam: CameraModel, depth: np.ndarray, pos: np.ndarray) -> tuple[float, float] | None:
+    """(median measured depth around the projection of ``pos``, the depth of ``pos`` itself);
+    None if ``pos`` is outside the image or no valid depth is there."""
     u, v, d = cam.project(pos)
     if d <= 0 or not (0 <= u < cam.width and 0 <= v < cam.height):
         return None
     x, y = int(u), int(v)
     win = depth[max(0, y - 1) : y + 2, max(0, x - 1) : x + 2]
     win = win[np.isfinite(win) & (win > 0)]
-    return bool(win.size and float(np.median(win)) < d - margin)
+    return (float(np.median(win)), d) if win.size else None
+
+
+def covered(cam: CameraModel, depth: np.ndarray, pos: np.ndarray, margin: float) -> bool:
+    """True if something is more than ``margin`` in front of ``pos``."""
+    m = depth_at(cam, depth, pos)
+    return m is not None and m[0] < m[1] - margin
 
 
 def still_there(cam: CameraModel, depth: np.ndarray, pos: np.ndarray, margin: float) -> bool:
     """True if the depth at ``pos`` is at its height or nearer (the object or a cover), not the table."""
-    u, v, d = cam.project(pos)
-    if d <= 0 or not (0 <= u < cam.width and 0 <= v < cam.height):
-        return False
-    x, y = int(u), int(v)
-    win = depth[max(0, y - 1) : y + 2, max(0, x - 1) : x + 2]
-    win = win[np.isfinite(win) & (win > 0)]
-    return bool(win.size and float(np.median(win)) < d + 0.5 * margin)
+    m = depth_at(cam, depth, pos)
+    return m is not None and m[0] < m[1] + 0.5 * margin
 
 
 class SceneMemory:

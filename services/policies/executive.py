@@ -64,6 +64,7 @@ from services.policies.exploration import ExploreConfig, Explorer, NoveltyFn
 from services.policies.kinematics import ArmKinematics, IKError
 from services.policies.learner import UtilityLearner
 from services.policies.skills import SKILLS, Skill, SkillConfig
+from services.policies.skills.base import AREAS, in_area
 from services.policies.types import Action, Observation, StepResult
 from services.policies.world_model import WorldModel, action_vector
 
@@ -71,17 +72,6 @@ log = logging.getLogger("policies.executive")
 
 USES_HELD = ("put_object_in", "show_object", "set_down")
 NEEDS_FREE = ("grasp_object", "push_object", "press_object")  # skills that start with a free gripper
-AREAS = ("storage_area", "assembly_area", "basket")
-
-
-def inside(obs: Observation, o: Any) -> str:
-    """The area (storage, assembly, basket) whose footprint holds the object's centre, or ''."""
-    for a in obs.objects():
-        if a.cls in AREAS and a.track_id != o.track_id:
-            half = np.array(a.size[:2]) / 2
-            if np.all(np.abs(np.array(o.position[:2]) - np.array(a.position[:2])) <= half):
-                return a.cls
-    return ""
 
 
 def kn_policy_model(knowledge: Any, policy_id: str) -> str:
@@ -207,10 +197,10 @@ class Executive:
                 place = self._served_place(obs)  # a bare sub-goal (G11): the place of the goal it serves
             pieces = obs.objects("assembled_piece")
             if place == "storage_area":  # to be stored: never one that already is
-                pref = [o for o in pieces if inside(obs, o) != "storage_area"]
+                pref = [o for o in pieces if in_area(obs, o) != "storage_area"]
                 params["avoid_areas"] = ["storage_area"]
             else:  # shown or collected: a stored one if there is one
-                pref = [o for o in pieces if inside(obs, o) == "storage_area"] or pieces
+                pref = [o for o in pieces if in_area(obs, o) == "storage_area"] or pieces
             if pref:
                 params["track_id"] = pref[0].track_id
         if skill == "put_object_in":
@@ -222,7 +212,7 @@ class Executive:
                                     "held_height": float(self.held.get("size", [0, 0, 0.05])[2])}
             if place == "assembly_area" and (held == "orange_brick" or (not obs.holding and params.get("object")
                                                                         == "orange_brick")):
-                greens = [o for o in obs.objects("green_brick") if inside(obs, o) == "assembly_area"]
+                greens = [o for o in obs.objects("green_brick") if in_area(obs, o) == "assembly_area"]
                 if greens:
                     params["place"] = "green_brick"  # assembling: the orange goes on the green one
             if obs.holding:
@@ -252,7 +242,7 @@ class Executive:
 
     def _pick(self, obs: Observation, classes: list[str], avoid_inside: bool):
         for c in classes:
-            objs = [o for o in obs.objects(c) if not (avoid_inside and inside(obs, o))]
+            objs = [o for o in obs.objects(c) if not (avoid_inside and in_area(obs, o))]
             if objs:
                 return min(objs, key=lambda o: float(np.linalg.norm(np.array(o.position[:2]) - obs.tool[:2])))
         return None
