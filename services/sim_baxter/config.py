@@ -50,5 +50,8 @@ class SimConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     range_max: float = 0.4  # m, hand range sensor
     show_min_x: float = 0.55  # m: a held piece counts as shown to the verifier ahead of this...
     show_min_height: float = 0.25  # m: ...and this high above the table top
+    # s: ...for this long without a break (the verifier inspects the piece; a piece swung up
+    # for an instant on the way elsewhere is not an inspection). show_object presents for 2 ticks
+    show_dwell: float = 1.5
     operators: list[str] | None = None  # roles of the scenario's operators that appear (None: all; Fig. 9 sweep)
     max_ticks: int = 0  # stop after this many ticks (0: run until stopped)

@@ -62,6 +62,7 @@ class Sim:
         self.timing = {"physics": 0.0, "render": 0.0, "steps": 0, "frames": 0}  # CPU s of the sim thread
         self.seed = cfg.seed
         self.sim_time = 0.0  # robot time since start; keeps running across resets
+        self._shown_since: dict[str, float] = {}  # piece -> sim time it entered the show region
         self.tick = 0  # set by the service; keeps counting across resets
         self.reset(cfg.seed)
 
@@ -227,14 +228,20 @@ class Sim:
     def _check_show(self) -> None:
         verifiers = [o for o in self.ops if o.role == "verifier" and o.state == "present"]
         if not verifiers:
+            self._shown_since = {}
             return
         pieces = set(self.pieces.pieces())
+        in_view: dict[str, float] = {}
         for side in SIDES:
             piece = self.held_piece(side)
             if piece not in pieces:
                 continue
             pos = p.getBasePositionAndOrientation(self.world.objects[piece].body, physicsClientId=self.cid)[0]
             if pos[0] >= self.cfg.show_min_x and pos[2] >= TABLE_TOP + self.cfg.show_min_height:
+                in_view[piece] = self._shown_since.get(piece, self.sim_time)
+        self._shown_since = in_view
+        for piece, since in in_view.items():
+            if self.sim_time - since >= self.cfg.show_dwell - 1e-6:
                 for op in verifiers:
                     if operators.show(op, piece):
                         self.verified.add(piece)

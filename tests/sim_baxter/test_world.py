@@ -114,6 +114,9 @@ def test_verifier_counts_each_piece_shown_once_then_thumbs_up(tmp_path: Path) ->
         sim.robot.gripper("right", 0.0)  # closed: the grasp is kept
         sim.grasper._attach("right", "orange_brick_1", sim.world.objects["orange_brick_1"].body)
         assert tip[0] >= sim.cfg.show_min_x and tip[2] >= TABLE_TOP + sim.cfg.show_min_height
+        _tick(sim)  # held up for 1 s: shorter than show_dwell, a glance is not an inspection
+        assert sim.cfg.show_dwell > 1.0
+        assert [e.kind for e in sim.take_events()].count("piece_shown") == 0
         _tick(sim)
         kinds = [e.kind for e in sim.take_events()]
         assert kinds.count("piece_shown") == 1, kinds
