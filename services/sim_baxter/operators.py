@@ -3,7 +3,8 @@ the helper who answers help requests. Bodies are drawn by humans.py; this is the
 
 - verifier: arrives at its drawn tick; wants to see every piece that was in storage when
   it arrived (at least ``min_shown``); a piece counts as shown once, when the robot holds
-  it up towards the humans (sim.py's show region) while the verifier is in view. Satisfied:
+  it up towards the humans (sim.py's show region) for ``show_dwell`` seconds while the
+  verifier is in view. Satisfied:
   thumbs-up for ``leave_after_thumbs`` ticks, then it leaves.
 - collector: arrives with the basket (put on the table at ``basket_xy``), waits until the
   basket holds ``basket_target`` pieces, thumbs-up, leaves taking the basket and its pieces.
