@@ -673,8 +673,7 @@ class DriveGoalGraph:
             if not live.any():
                 passed.append(d)
                 continue
-            cand = np.lexsort((np.arange(len(col)), self._origin_rank, -col))
-            gi = int(next(i for i in cand if live[i]))
+            gi = int(next(i for i in self.ranking(col) if live[i]))
             gid = self.ids[gi]
             path = self.path_of(gid, d)
             why = (

@@ -26,6 +26,7 @@ from collections.abc import Callable
 import msgspec
 import numpy as np
 
+from motive.messages import PerceivedObject
 from services.policies.kinematics import ArmKinematics, IKError
 from services.policies.types import Action, Observation, StepResult
 
@@ -56,6 +57,15 @@ class ExploreConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     trajectory: int = 2000  # executed steps kept
     seed: int = 0
 
+    def centre(self) -> tuple[float, float]:
+        """The middle of the workspace (x, y): objects are pushed towards it, not away."""
+        return 0.5 * sum(self.x_range), 0.5 * sum(self.y_range)
+
+
+def object_middle(o: PerceivedObject) -> np.ndarray:
+    """A perceived object's middle: its perceived top centre, half its height down."""
+    return np.array(o.position, dtype=float) - np.array([0.0, 0.0, 0.5 * o.size[2]])
+
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     ab = b - a
@@ -77,7 +87,7 @@ def pushes_outward(obs: Observation, target: np.ndarray, centre: tuple[float, fl
     for o in obs.objects():
         if o.size[2] <= 0.005:  # flat areas are not pushed
             continue
-        mid = np.array(o.position, dtype=float) - np.array([0.0, 0.0, 0.5 * o.size[2]])
+        mid = object_middle(o)
         inward = c - mid[:2]
         r = float(np.linalg.norm(inward))
         if r <= keep or _segment_distance(mid, obs.tool, target) > contact:
@@ -170,7 +180,7 @@ class Explorer:
         cands = self.candidates(obs)
         preds = [self.predict(obs, t) for t in cands]
         nov, source = self.score(obs, preds)
-        centre = (0.5 * sum(self.cfg.x_range), 0.5 * sum(self.cfg.y_range))
+        centre = self.cfg.centre()
         order = [k for k in np.argsort(-nov) if not pushes_outward(obs, cands[int(k)], centre)]
         swung, tz = False, self.table_z(obs)
         for k in order[: self.cfg.max_ik]:  # bounded: a failing IK costs tens of ms

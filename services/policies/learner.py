@@ -25,7 +25,7 @@ import numpy as np
 
 from motive.messages import WorldModelError
 from motive.messages.ltm import Policy
-from services.policies.exploration import pushes_outward, swings
+from services.policies.exploration import object_middle, pushes_outward, swings
 from services.policies.kinematics import ArmKinematics, IKError
 from services.policies.types import Action, Observation, StepResult
 from services.policies.utility import UtilityModel
@@ -52,12 +52,9 @@ class UtilityLearner:
         self.last_u = 0.0
         self.last_tick = -10**9
         # middle of the workspace (the explorer's ranges): objects are pushed towards it
-        ex = getattr(cfg, "explore", None)
-        self.centre = (np.array([0.5 * sum(ex.x_range), 0.5 * sum(ex.y_range)]) if ex is not None
-                       else np.array([0.675, -0.215]))
-        self.ranges = None
-        if ex is not None:
-            self.ranges = ([ex.x_range[0] - 0.1, ex.x_range[1] + 0.1], [ex.y_range[0] - 0.1, ex.y_range[1] + 0.1])
+        ex = cfg.explore
+        self.centre = np.array(ex.centre())
+        self.ranges = ([ex.x_range[0] - 0.1, ex.x_range[1] + 0.1], [ex.y_range[0] - 0.1, ex.y_range[1] + 0.1])
 
     def _object(self, obs: Observation):
         if self.cls:
@@ -79,8 +76,7 @@ class UtilityLearner:
     def distance(obs: Observation, o) -> float:
         """From the tool tip (our own FK) to the object's middle (its perceived top centre,
         half its height down): 0 = between the pads, where the candidates are measured to."""
-        mid = np.array(o.position, dtype=float) - np.array([0.0, 0.0, 0.5 * o.size[2]])
-        return float(np.linalg.norm(mid - obs.tool))
+        return float(np.linalg.norm(object_middle(o) - obs.tool))
 
     def watch(self, obs: Observation, achieved: bool) -> None:
         """A sample of a tick in which another policy ran (off-policy, the robot's own)."""
@@ -98,8 +94,7 @@ class UtilityLearner:
         if o is None:
             return StepResult(self._uncover(obs), "search", "running",
                               f"object {self.cls or 'in focus'} not perceived")
-        pos = np.array(o.position, dtype=float)
-        mid = pos - np.array([0, 0, 0.5 * o.size[2]])
+        mid = object_middle(o)
         d = self.distance(obs, o)
         reached = achieved
         if obs.motivation is None and wm is not None and wm.error > 0.5:

@@ -76,8 +76,6 @@ class SensorNoise:
 def _bench() -> None:
     import time
 
-    from services.sim_baxter.config import SensorNoiseConfig
-
     n = SensorNoise(SensorNoiseConfig())
     rgb = np.random.default_rng(0).integers(0, 256, (240, 320, 3), dtype=np.uint8)
     n.apply(rgb, 0, "ceiling", 0)

@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pybullet as p
 
+from motive.joint_commands import CommandRejected
 from motive.messages import (
     CameraInfo,
     GripperCommand,
@@ -131,9 +132,7 @@ class Sim:
 
     # --- commands -------------------------------------------------------------
     def joint_command(self, msg: JointCommand, limb: str) -> None:
-        """Apply a joint command (raises robot.CommandRejected with the reason)."""
-        from motive.joint_commands import CommandRejected
-
+        """Apply a joint command (raises CommandRejected with the reason)."""
         if msg.limb != limb:
             raise CommandRejected(f"message limb {msg.limb!r} on the key of limb {limb!r}")
         self.robot.command(limb, msg.mode, msg.names, msg.values, msg.speed)
@@ -141,8 +140,6 @@ class Sim:
         self.watchdog_tripped = False
 
     def gripper_command(self, msg: GripperCommand, side: str) -> None:
-        from motive.joint_commands import CommandRejected
-
         if msg.side != side:
             raise CommandRejected(f"message side {msg.side!r} on the key of side {side!r}")
         if msg.action == "open":
