@@ -77,7 +77,7 @@ class Sim:
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=self.cfg.solver_iterations, deterministicOverlappingPairs=1,
                                     physicsClientId=c)
         self.world = World(c)
-        self.world.build_static()
+        self.world.build_static(split_floor=self.cfg.cull_unseen)
         # bodies a camera cannot see, left out of its frames: the floor from the ceiling camera
         # (the table hides it; its triangles cost 12 ms of each frame; the frames are the same,
         # tests/sim_baxter/test_render_cost.py)

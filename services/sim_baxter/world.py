@@ -65,14 +65,26 @@ class World:
     floor_visual: int = -1
     lamp_bulb: int = -1
 
-    def build_static(self) -> None:
+    def build_static(self, split_floor: bool = True) -> None:
+        """Floor, table, wall, lamp. ``split_floor``: the floor's collision and its look are two
+        bodies, so a camera that cannot see the floor renders without it (Sim.render_frame)."""
         c = self.cid
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[3, 3, 0.01], physicsClientId=c)
-        self.floor = p.createMultiBody(0, col, -1, [1.0, 0, FLOOR_Z - 0.01], physicsClientId=c)
-        # the floor's look is a visual-only body of its own, so a camera that cannot see it (the
-        # ceiling camera: the table hides it) renders without it (Sim.render)
         vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[3, 3, 0.01], rgbaColor=FLOOR_RGBA, physicsClientId=c)
-        self.floor_visual = p.createMultiBody(0, -1, vis, [1.0, 0, FLOOR_Z - 0.01], physicsClientId=c)
+        if not split_floor:  # one body (session 1's world)
+            self.floor = self.floor_visual = p.createMultiBody(0, col, vis, [1.0, 0, FLOOR_Z - 0.01], physicsClientId=c)
+        else:
+            self.floor = p.createMultiBody(0, col, -1, [1.0, 0, FLOOR_Z - 0.01], physicsClientId=c)
+            # TinyRenderer draws a body without a visual shape as its collision shape: alpha 0 keeps
+            # this one out of every frame (drawn, it cost 12 ms of each ceiling frame under the
+            # table, and z-fought with the visual floor in the head frame: docs/performance.md)
+            p.changeVisualShape(self.floor, -1, rgbaColor=[0, 0, 0, 0], physicsClientId=c)
+            # the look ends under the far wall: beyond it the floor is hidden from every head pan, and
+            # its fragments, drawn before the wall covers them, cost 5 ms of each head frame
+            near = 1.0 - 3.0
+            hx = (WALL_X - near) / 2
+            vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[hx, 3, 0.01], rgbaColor=FLOOR_RGBA, physicsClientId=c)
+            self.floor_visual = p.createMultiBody(0, -1, vis, [near + hx, 0, FLOOR_Z - 0.01], physicsClientId=c)
         he = [TABLE_SIZE[0] / 2, TABLE_SIZE[1] / 2, TABLE_THICK / 2]
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=he, physicsClientId=c)
         vis = p.createVisualShape(p.GEOM_BOX, halfExtents=he, rgbaColor=rgba("table"), physicsClientId=c)

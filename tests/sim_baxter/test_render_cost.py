@@ -1,5 +1,7 @@
 """The simulator's speed settings change nothing a camera sees: culling what a camera cannot
-see gives the same frames; the physics rate is checked against the sensor rate."""
+see (the floor from the ceiling camera, the collision floor from every camera, the floor behind
+the far wall) gives the same frames as session 1's world (one floor body); the physics rate is
+checked against the sensor rate."""
 
 from __future__ import annotations
 
@@ -7,6 +9,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
+from services.sim_baxter import humans
 from services.sim_baxter.config import SensorNoiseConfig, SimConfig
 from services.sim_baxter.scenario import load_scenario, scenario_path
 from services.sim_baxter.sim import Sim
@@ -16,6 +19,22 @@ def _frames(sim: Sim) -> dict[str, tuple[bytes, bytes]]:
     return {img.camera: (img.data, img.depth) for _info, img in sim.render(0)}
 
 
+def _drawn(sim: Sim, body: int) -> bool:
+    """Whether hiding ``body`` changes a (noise-free) frame of either camera."""
+    def frames() -> list[bytes]:
+        sim.place_cameras()
+        return [sim.cams[c].render(sim.cid, *sim.light.coefficients()).rgb.tobytes() for c in sim.cams]
+
+    before = frames()
+    data = [(v[1], v[7]) for v in p.getVisualShapeData(body, physicsClientId=sim.cid)]
+    for link, _ in data:
+        p.changeVisualShape(body, link, rgbaColor=[0, 0, 0, 0], physicsClientId=sim.cid)
+    after = frames()
+    for link, rgba in data:
+        p.changeVisualShape(body, link, rgbaColor=rgba, physicsClientId=sim.cid)
+    return before != after
+
+
 def test_culling_the_unseen_floor_gives_the_same_frames() -> None:
     sc = load_scenario(scenario_path("operational"))
     cfgs = {cull: SimConfig(scenario="operational", cull_unseen=cull,
@@ -23,13 +42,23 @@ def test_culling_the_unseen_floor_gives_the_same_frames() -> None:
     sims = {cull: Sim(cfg, sc) for cull, cfg in cfgs.items()}
     try:
         assert sims[True].unseen and not sims[False].unseen
+        # the split floor: its collision body is not drawn (TinyRenderer would draw its box)
+        sim = sims[True]
+        assert sim.world.floor != sim.world.floor_visual
+        assert not _drawn(sim, sim.world.floor)
+        assert _drawn(sim, sim.world.floor_visual)  # the head camera sees the floor near the wall
         rng = np.random.default_rng(3)
-        for trial in range(4):
+        for trial in range(8):
             # the head panned and the right arm somewhere over the table (same state in both)
             pan = float(rng.uniform(-1.3, 1.3)) if trial else 0.0
             arm = {n: float(rng.uniform(-0.4, 0.4)) for n in ("right_s0", "right_s1", "right_e1")}
             shown = {}
+            level = float(rng.uniform(0.0, 1.0)) if trial else 1.0
+            people = trial % 2 == 1  # every human in view, with the thumbs-up card
             for cull, sim in sims.items():
+                sim.light.level = level
+                for body in sim.bodies.values():
+                    humans.place(sim.cid, body, people, people)
                 r = sim.robot
                 p.resetJointState(r.body, r.joints["head_pan"].index, pan, physicsClientId=sim.cid)
                 for n, dq in arm.items():
