@@ -34,7 +34,7 @@ from motive.messages import (
     MotivationState,
     Percept,
 )
-from motive.messages.ltm import DriveRef, Edge, Goal, LtmChange
+from motive.messages.ltm import DeleteEdge, DriveRef, Edge, Goal, LtmChange
 from services.motivation.config import MotivationConfig
 from services.motivation.drives import DriveSet
 from services.motivation.effectance import Effectance, ObjectMotion
@@ -238,6 +238,19 @@ class Motivation:
         for item in self.learner.step(
             tick, self.graph, view, rising, reduced, self.selected_before, env, prev,
         ):
+            if item.detail.get("rule") == "extinction":
+                e = item.edge
+                if e.evidence < 1:  # forgotten: out of the graph and out of LTM
+                    if not self.graph.remove_edge(e.src, e.dst):
+                        continue
+                    writes.append(DeleteEdge(src=e.src, dst=e.dst))
+                elif self._add_edge(e):
+                    writes += ops_for(edge=e)
+                else:
+                    continue
+                events.append(MotivationEvent(tick=tick, kind=item.kind, goal_id=e.dst,
+                                              detail=dict(item.detail)))
+                continue
             if item.goal is not None and not self._add_goal(item.goal):
                 continue
             if not self._add_edge(item.edge) and item.add_evidence == 0:

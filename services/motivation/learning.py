@@ -58,6 +58,9 @@ class LearningConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
         default_factory=lambda: ["holding", "gripper_free", "piece_in_gripper", "assembled_in_gripper"]
     )
     self_window: int = 3  # ...in this step or the previous ones (perception lags a step or two)
+    # extinction of learned sub-goal edges (0: off): A reached while B blocked, and B still
+    # blocked this many steps later -> the edge B -> A loses one piece of evidence
+    extinction_window: int = 10
     goals: bool = True  # rule 2
     goal_drive_kinds: list[str] = msgspec.field(default_factory=lambda: ["operational"])
     explain_window: int = 3  # a goal of the drive reached this recently explains a reduction
@@ -77,7 +80,7 @@ class LearningConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
 @dataclass
 class Learned:
     kind: str  # edge_learned | goal_learned
-    edge: Edge
+    edge: Edge  # for an extinction (detail rule "extinction"): the edge with its new evidence
     goal: Goal | None = None  # the new goal (goal_learned)
     add_evidence: int = 0  # > 0: the edge existed, grow its evidence
     detail: dict[str, str | float] = field(default_factory=dict)
@@ -92,6 +95,7 @@ class Learner:
         self._ids: list[str] | None = None
         self._blocked = np.zeros(0, dtype=np.int64)  # consecutive steps with the context false
         self.last_self_change = -(10**9)  # tick of the last change of the robot's body state
+        self.trials: list[tuple[int, str, str]] = []  # (tick A reached, B, A) of learned edges B -> A
 
     def adopt(self, goals: list[Goal]) -> None:
         p = self.cfg.id_prefix
@@ -100,6 +104,7 @@ class Learner:
                 self.next_id = max(self.next_id, int(g.id[len(p) :]) + 1)
 
     def reset(self) -> None:
+        self.trials = []
         self.recent.clear()
         self.last_self_change = -(10**9)
         self._ids = None
@@ -156,10 +161,50 @@ class Learner:
         blocked = self._blocked_before(view)
         if self._self_changed(env, prev):
             self.last_self_change = tick
+        if self.cfg.subgoals and self.cfg.extinction_window > 0:
+            out += self._extinction(tick, graph, view, achieved_rising)
         if self.cfg.subgoals and tick - self.last_self_change > self.cfg.self_window:
             out += self._subgoals(tick, graph, view, selected_before, blocked)
         if self.cfg.goals and prev is not None:
             out += self._goals(tick, graph, reduced, selected_before, env, prev)
+        return out
+
+    def _extinction(
+        self, tick: int, graph: DriveGoalGraph, view: StepView, achieved_rising: list[str],
+    ) -> list[Learned]:
+        """Test the learned sub-goal edges B -> A whose A was just reached while B was blocked
+        (one open trial per edge)."""
+        out: list[Learned] = []
+        open_ = {(b, a) for _, b, a in self.trials}
+        for a in achieved_rising:
+            for (src, dst), e in graph.edges.items():
+                if dst != a or e.src_kind != "goal" or e.origin != "learned" or src not in view.index:
+                    continue
+                i = view.index[src]
+                if not view.ok[i] and not view.achieved[i] and (src, a) not in open_:
+                    self.trials.append((tick, src, a))
+                    open_.add((src, a))
+        keep: list[tuple[int, str, str]] = []
+        for t, b, a in self.trials:
+            e = graph.edges.get((b, a))
+            i = view.index.get(b)
+            if e is None or i is None or view.ok[i] or view.achieved[i]:
+                continue  # the edge is gone, or B became reachable: the trial is over
+            if tick - t < self.cfg.extinction_window:
+                keep.append((t, b, a))
+                continue
+            left = max(0, e.evidence - 1)
+            out.append(
+                Learned(
+                    "edge_learned",
+                    msgspec.structs.replace(e, evidence=left),
+                    detail={
+                        "src": b, "dst": a, "rule": "extinction", "evidence": float(left),
+                        "why": f"{a} reached at tick {t} but {b} still blocked at tick {tick}",
+                    },
+                )
+            )
+        self.trials = keep
         return out
 
     def _subgoals(
