@@ -10,7 +10,8 @@ the helper who answers help requests. Bodies are drawn by humans.py; this is the
   basket holds ``basket_target`` pieces, thumbs-up, leaves taking the basket and its pieces.
 - both leave unsatisfied after ``max_stay`` ticks.
 - helper: comes ``delay_ticks`` after a help request; if the room is dark it turns the light
-  on, and if no brick is left it brings ``helper_refill`` pairs; stays ``stay_ticks``.
+  on, and if no pair is left (no loose green or no loose orange brick: nothing more can be
+  assembled) it brings ``helper_refill`` pairs; stays ``stay_ticks``.
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ class World:
     stored: list[str]
     in_basket: list[str]
     dark: bool
-    no_bricks: bool
+    no_bricks: bool  # no pair of bricks left to assemble (pieces.no_pair)
 
 
 @dataclass

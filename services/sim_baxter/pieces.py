@@ -145,3 +145,9 @@ class Pieces:
         return [o.name for o in self.world.objects.values()
                 if o.cls in ("green_brick", "orange_brick") and o.name not in held
                 and any(self._inside(a, self._pos(o)) for a in areas)]
+
+    def no_pair(self) -> bool:
+        """The helper's "no bricks": the loose and held single bricks (not welded, not in a
+        basket) lack a green or an orange one, so no further piece can be assembled."""
+        classes = {self.world.objects[n].cls for n in self.loose(set())}
+        return not {"green_brick", "orange_brick"} <= classes
