@@ -27,18 +27,35 @@ def _achieved(data: dict[str, Any], goal: str, start: int = -1, end: int = 10**9
     ]
 
 
-def _edge_learned(data: dict[str, Any], parent: str, child: str) -> int | None:
-    """Tick at which the sub-goal edge parent -> child (child a sub-goal of parent) was learned.
+def _edge_history(data: dict[str, Any], parent: str, child: str) -> tuple[list[int], list[int]]:
+    """Ticks at which the sub-goal edge parent -> child (child a sub-goal of parent) was
+    learned, and ticks at which it was forgotten (extinction down to evidence 0).
 
-    The learner's event names the edge in its detail: ``src`` the parent, ``dst`` the sub-goal.
+    The learner's event names the edge in its detail: ``src`` the parent, ``dst`` the sub-goal;
+    ``rule`` "extinction" marks a loss of evidence.
     """
+    learned: list[int] = []
+    forgotten: list[int] = []
     for e in data["motivation_events"]:
         if e["kind"] != "edge_learned":
             continue
         d = e.get("detail", {})
-        if str(d.get("src", "")) == parent and str(d.get("dst", "")) == child:
-            return int(e["tick"])
-    return None
+        if str(d.get("src", "")) != parent or str(d.get("dst", "")) != child:
+            continue
+        if d.get("rule") == "extinction":
+            if float(d.get("evidence", 0)) < 1:
+                forgotten.append(int(e["tick"]))
+        else:
+            learned.append(int(e["tick"]))
+    return learned, forgotten
+
+
+def _edge_learned(data: dict[str, Any], parent: str, child: str) -> int | None:
+    """Tick at which the edge parent -> child was last learned, if it still stands at the end."""
+    learned, forgotten = _edge_history(data, parent, child)
+    if not learned or (forgotten and forgotten[-1] >= learned[-1]):
+        return None
+    return learned[-1]
 
 
 def _sim(events: list[dict[str, Any]], kind: str, start: int = -1, end: int = 10**9,
@@ -115,7 +132,11 @@ def operational_summary(data: dict[str, Any]) -> dict[str, Any]:
             "G3_achieved": _achieved(data, "G3", ran_out),
         }
     learned = _edge_learned(data, "G8", "G3")
-    stages["G3_learned_as_subgoal_of_G8"] = {"ok": learned is not None, "tick": learned}
+    ever, forgotten = _edge_history(data, "G8", "G3")
+    stages["G3_learned_as_subgoal_of_G8"] = {
+        # the edge stands at the end of the run (learned, and not forgotten since)
+        "ok": learned is not None, "tick": learned, "learned": ever, "forgotten": forgotten,
+    }
 
     return {
         "steps": len(ticks),

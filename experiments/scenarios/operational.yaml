@@ -12,7 +12,10 @@ description: "Section 4.3: assemble orange on green, store (red), verification a
 objects:
   - {name: storage, cls: storage_area, xy: [0.62, -0.40]}
   - {name: assembly, cls: assembly_area, xy: [0.72, -0.20]}
-  - {name: button, cls: button, xy: [0.52, 0.00], jitter: 0.01, graspable: false}  # 0.05 m: press it from above
+  # the lamp switch: 0.05 m, pressed from above; heavy (choice: a switch fixed to the table, not
+  # a block: exploration and the designer's push prior for G4 knocked a 0.3 kg button out of
+  # the arm's reach in session 2, leaving the room dark for 70 steps)
+  - {name: button, cls: button, xy: [0.52, 0.00], jitter: 0.01, graspable: false, mass: 30.0}
   - {name: green_brick_1, cls: green_brick, xy: [0.59, -0.05], jitter: 0.01, yaw_jitter: 0.15}
   - {name: orange_brick_1, cls: orange_brick, xy: [0.66, -0.03], jitter: 0.01, yaw_jitter: 0.15}
   - {name: basket, cls: basket, xy: [0.68, 0.16]}  # not on the table until the collector brings it

@@ -15,7 +15,14 @@ from mcap.reader import make_reader
 from experiments.cli import EXPERIMENTS
 from experiments.runner import load_experiment, run_experiment
 from experiments.summary import count_summary, operational_summary
-from experiments.sweep import CASES, case_overrides, measured_behaviour, predicted_behaviour
+from experiments.sweep import (
+    CASES,
+    case_agrees,
+    case_overrides,
+    measured_behaviour,
+    predicted_behaviour,
+    run_behaviour,
+)
 
 pytestmark = pytest.mark.multiprocess
 
@@ -191,5 +198,20 @@ def test_measured_behaviour_classification() -> None:
     ignore = [{"scenario": s, "assembled": 6, "verified": 0, "in_basket": 0, "dark_fraction": 0.0}
               for s in ("none", "verifier", "collector", "both")]
     assert measured_behaviour(ignore) == "ignores_operators"
-    good = [dict(r, verified=3 if r["scenario"] in ("verifier", "both") else 0) for r in ignore]
+    good = [dict(r, verified=3 if r["scenario"] in ("verifier", "both") else 0,
+                 in_basket=2 if r["scenario"] in ("collector", "both") else 0) for r in ignore]
     assert measured_behaviour(good) == "desired"
+    # a collector left without pieces is ignored even when the verifier was served
+    half = [dict(r, verified=3 if r["scenario"] in ("verifier", "both") else 0) for r in ignore]
+    assert measured_behaviour(half) == "mixed"
+    # without operators there is nobody to ignore: "assembles", what the law predicts
+    # there for every case whose light does not run out
+    none_run = dict(ignore[0])
+    assert run_behaviour(none_run) == "assembles"
+    for case in ("a", "b", "e", "g"):
+        assert predicted_behaviour(CASES[case], "none") == "assembles"
+        assert case_agrees(case, [none_run])
+    assert predicted_behaviour(CASES["c"], "none") == "light_runs_out"
+    assert not case_agrees("c", [none_run])
+    assert case_agrees("a", ignore) and not case_agrees("b", ignore) and case_agrees("b", good)
+    assert case_agrees("d", dark) and not case_agrees("a", dark)
