@@ -23,7 +23,9 @@ first class perceived now is used. Then these binding rules (``Executive._bind``
 - ``object: assembled_piece``: one outside the storage area when the place is the storage
   area (G7; a stored one is never taken), else one in the storage area if any (G5, G6:
   pieces shown or collected come from it); without a place or human (G11, a sub-goal) the
-  place is that of the most activated assembled-piece goal of the selected drive;
+  place is that of the most activated assembled-piece goal of the selected drive; a piece
+  to show is one not put back (within ``shown_radius``) after being shown to the humans
+  still in view, if there is one;
 - ``put_object_in`` with an empty gripper grasps ``object`` first; with no ``place`` it
   sets the held piece down on the table (``set_down``, e.g. G10 gripper_is_free), except an
   assembled piece, which goes back into the storage area when one is perceived; an
@@ -88,6 +90,7 @@ class ExecutiveConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
                                  "button_present", "basket_present", "piece_in_assembly_area"]
     )  # binarized (> 0.5) into the context of an LTM record; bricks_on_table as > 0
     exploration_goals: list[str] = msgspec.field(default_factory=list)  # goals always served by exploration
+    shown_radius: float = 0.04  # m: a stored piece this near where a shown one was put back is that one
     retry_after: int = 5  # ticks a policy that just failed is not chosen again for the same goal
     atomic_ticks: int = 3  # at most this many ticks to finish an atomic phase before a switch
     reflex: bool = True  # close the gripper when an object is between the pads (while exploring)
@@ -141,6 +144,10 @@ class Executive:
         self.gripper_cmd: str | None = None
         self._prev: tuple[Observation, Action] | None = None
         self._stepped = ""  # the virtual goal whose learner ran this tick
+        # pieces shown to the humans in view: where each was put back (xy), so that the next
+        # show picks another stored piece (forgotten once nobody is in view)
+        self.shown_xy: list[np.ndarray] = []
+        self._holding_shown = False
         self.stats = {"ticks": 0, "errors": 0, "successes": 0, "failures": 0, "aborted": 0}
 
     # --- helpers ----------------------------------------------------------------------
@@ -201,6 +208,8 @@ class Executive:
                 params["avoid_areas"] = ["storage_area"]
             else:  # shown or collected: a stored one if there is one
                 pref = [o for o in pieces if in_area(obs, o) == "storage_area"] or pieces
+                if skill == "show_object":  # one not shown yet to the humans in view, if any
+                    pref = [o for o in pref if not self._was_shown(o)] or pref
             if pref:
                 params["track_id"] = pref[0].track_id
         if skill == "put_object_in":
@@ -350,6 +359,8 @@ class Executive:
         self.held = {}
         self.reflex_closed = -1
         self._prev = None
+        self.shown_xy = []
+        self._holding_shown = False
 
     def safe_action(self, obs: Observation) -> Action:
         return Action(arm=self.kin.ready.copy(), speed=self.cfg.skills.speed, gripper=None)
@@ -419,6 +430,8 @@ class Executive:
         achieved = set(mot.achieved) if mot is not None else set()
         statuses: list[PolicyStatus] = []
         cur = self.current
+        if not (obs.percept and obs.percept.humans):
+            self.shown_xy = []  # a new visitor has seen nothing
 
         if cur is not None and cur.goal in achieved:
             cur.achieved = True
@@ -577,9 +590,18 @@ class Executive:
         if run.kind == "utility_model" and run.goal in self.learners:
             self.learners[run.goal].store(self.knowledge)
 
+    def _was_shown(self, o: Any) -> bool:
+        xy = np.asarray(o.position[:2], dtype=float)
+        return any(float(np.linalg.norm(xy - s)) < self.cfg.shown_radius for s in self.shown_xy)
+
     def _end(self, obs: Observation, run: Running, res: StepResult) -> None:
         ok = res.result == "success"
         self.stats["successes" if ok else "failures"] += 1
+        if ok and run.kind == "show_object":
+            self._holding_shown = True
+        elif run.kind in ("put_object_in", "set_down") and self._holding_shown and not obs.holding:
+            self.shown_xy.append(np.asarray(obs.tool[:2], dtype=float).copy())  # where it was put back
+            self._holding_shown = False
         if run.kind == "set_down":
             self.current = None
             return

@@ -176,3 +176,43 @@ def test_freeing_the_gripper_puts_an_assembled_piece_back_in_storage(kin):
     assert skill == "put_object_in" and params["place"] == "storage_area"
     ex.held = {"cls": "green_brick", "size": [0.05, 0.05, 0.05]}
     assert ex._bind("put_object_in", {}, w.observe())[0] == "set_down"
+
+
+def test_the_next_piece_shown_is_another_stored_one(kin):
+    """After a piece was shown and put back, the next show picks a stored piece not shown yet
+    (the verifier wants to see each one); once nobody is in view the memory is dropped."""
+    from services.policies.executive import Executive, ExecutiveConfig
+
+    storage = Obj("storage_area", [0.62, -0.40], size=[0.2, 0.2, 0.0], flat=True)
+    a = Obj("assembled_piece", [0.58, -0.40], size=[0.05, 0.05, 0.10])
+    b = Obj("assembled_piece", [0.66, -0.40], size=[0.05, 0.05, 0.10])
+    w = KinWorld(kin, [storage, a, b])
+    ex = Executive(ExecutiveConfig(), kin, None, None)
+    obs = w.observe()
+    first = obs.objects("assembled_piece")[0]
+    _, params = ex._bind("show_object", {"object": "assembled_piece", "human": "verifier"}, obs)
+    assert params["track_id"] == first.track_id
+    ex.shown_xy.append(np.array(first.position[:2]))  # it was shown and put back there
+    _, params = ex._bind("show_object", {"object": "assembled_piece", "human": "verifier"}, obs)
+    assert params["track_id"] == obs.objects("assembled_piece")[1].track_id
+    # every stored piece shown: any of them again (not none)
+    ex.shown_xy.append(np.array(obs.objects("assembled_piece")[1].position[:2]))
+    _, params = ex._bind("show_object", {"object": "assembled_piece", "human": "verifier"}, obs)
+    assert params["track_id"] == first.track_id
+
+
+def test_show_object_is_atomic_while_raising_and_presenting(kin):
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+    w.humans = [PerceivedHuman(badge_id=1, role="verifier", thumbs_up=False, bearing=0.1)]
+    sk = make(kin, "show_object", {"object": "green_brick"})
+    obs = w.observe()
+    phases = []
+    for _ in range(60):
+        res = sk.step(obs)
+        phases.append((sk.phase, sk.atomic()))
+        obs = w.advance(res.action)
+        if res.result != "running":
+            break
+    assert res.result == "success", res.reason
+    assert all(at for ph, at in phases if ph in ("raise", "present"))
+    assert any(ph == "grasp" and not at for ph, at in phases)
