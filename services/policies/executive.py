@@ -22,7 +22,8 @@ first class perceived now is used. Then these binding rules (``Executive._bind``
   storage, basket) are not picked; the nearest of the class is taken;
 - ``object: assembled_piece``: one outside the storage area when the place is the storage
   area (G7; a stored one is never taken), else one in the storage area if any (G5, G6:
-  pieces shown or collected come from it); without a place or human (G11, a sub-goal) the
+  pieces shown or collected come from it; one already in the basket is not collected
+  again); without a place or human (G11, a sub-goal) the
   place is that of the most activated assembled-piece goal of the selected drive; a piece
   to show is one not put back (within ``shown_radius``) after being shown to the humans
   still in view, if there is one;
@@ -206,8 +207,11 @@ class Executive:
             if place == "storage_area":  # to be stored: never one that already is
                 pref = [o for o in pieces if in_area(obs, o) != "storage_area"]
                 params["avoid_areas"] = ["storage_area"]
-            else:  # shown or collected: a stored one if there is one
+            else:  # shown or collected: a stored one if there is one, never one already there
+                pieces = [o for o in pieces if not place or in_area(obs, o) != place]
                 pref = [o for o in pieces if in_area(obs, o) == "storage_area"] or pieces
+                if place:
+                    params["avoid_areas"] = [place]
                 if skill == "show_object":  # one not shown yet to the humans in view, if any
                     pref = [o for o in pref if not self._was_shown(o)] or pref
             if pref:

@@ -216,3 +216,19 @@ def test_show_object_is_atomic_while_raising_and_presenting(kin):
     assert res.result == "success", res.reason
     assert all(at for ph, at in phases if ph in ("raise", "present"))
     assert any(ph == "grasp" and not at for ph, at in phases)
+
+
+def test_a_piece_in_the_basket_is_not_collected_again(kin):
+    from services.policies.executive import Executive, ExecutiveConfig
+
+    storage = Obj("storage_area", [0.62, -0.40], size=[0.2, 0.2, 0.0], flat=True)
+    basket = Obj("basket", [0.68, 0.16], size=[0.18, 0.18, 0.0], flat=True)
+    inside = Obj("assembled_piece", [0.68, 0.16], size=[0.05, 0.05, 0.10])
+    w = KinWorld(kin, [storage, basket, inside])
+    ex = Executive(ExecutiveConfig(), kin, None, None)
+    _, params = ex._bind("put_object_in", {"object": "assembled_piece", "place": "basket"}, w.observe())
+    assert "track_id" not in params and params["avoid_areas"] == ["basket"]
+    w.objects.append(Obj("assembled_piece", [0.60, -0.40], size=[0.05, 0.05, 0.10]))
+    obs = w.observe()
+    _, params = ex._bind("put_object_in", {"object": "assembled_piece", "place": "basket"}, obs)
+    assert params["track_id"] == obs.objects("assembled_piece")[1].track_id
