@@ -14,6 +14,9 @@ stack:
       set: ["scenario=operational", "seed={seed}"]
     - service: perception
     - service: motivation
-      # drive_first: the strongest drive with an available goal takes control (drives.yaml)
-      set: ["drives=experiments/operational/drives.yaml", "seed={seed}", "selection=drive_first"]
+      # drive_first: the strongest drive with an available goal takes control (drives.yaml);
+      # context_grace 2: the goal pursued survives a 1-2 step flicker of its context (the arm
+      # hiding the basket or a piece from the ceiling camera flipped G5/G10 and G8/G11 each tick)
+      set: ["drives=experiments/operational/drives.yaml", "seed={seed}", "selection=drive_first",
+            "context_grace=2"]
     - service: policies

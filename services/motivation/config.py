@@ -30,6 +30,10 @@ class MotivationConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True)
     # most activated available goal ("the drive with the highest c_j * D_j takes control")
     selection: Literal["activation", "drive_first"] = "activation"
     min_evidence: int = 1  # learned edges with less evidence do not propagate
+    # the goal being pursued stays selectable this many steps after its context goes false
+    # (0: off). Perception flickers for a step when the arm hides an area or a piece from the
+    # ceiling camera; without this the robot switched goals (and aborted its policy) each tick
+    context_grace: int = 0
     seed: int = 0  # seeds the novelty candidates' RNG
     max_reported_goals: int = 256  # goals listed in motivation/state (most activated first)
     inbox: int = 1000  # queued percepts

@@ -69,7 +69,8 @@ class Motivation:
         self.spec = spec
         self.drives = DriveSet(spec)
         self.graph = DriveGoalGraph(
-            list(spec.drives), cfg.decay, cfg.min_activation, cfg.min_evidence, cfg.selection
+            list(spec.drives), cfg.decay, cfg.min_activation, cfg.min_evidence, cfg.selection,
+            cfg.context_grace,
         )
         self.errors = 0
         self.rejected_items: list[str] = []

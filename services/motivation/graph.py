@@ -280,10 +280,18 @@ class DriveGoalGraph:
         min_activation: float = 1e-6,
         min_evidence: int = 1,
         selection: str = "activation",
+        context_grace: int = 0,
     ) -> None:
         if selection not in ("activation", "drive_first"):
             raise GraphError(f"selection must be activation or drive_first, got {selection!r}")
+        if context_grace < 0:
+            raise GraphError(f"context_grace must be >= 0, got {context_grace}")
         self.selection = selection
+        # the goal selected last step stays selectable this many steps after its context
+        # went false (a one-step flicker of perception: an area hidden by the arm)
+        self.context_grace = context_grace
+        self._sel_prev = ""
+        self._sel_blocked = 0
         if not 0.0 < decay < 1.0:
             raise GraphError(f"decay must be in (0, 1), got {decay}")
         self.drive_names = list(drives)
@@ -300,6 +308,7 @@ class DriveGoalGraph:
 
     def forget_steps(self) -> None:
         """Forget the previous step (a new run): no rising edges on the next step."""
+        self._sel_prev, self._sel_blocked = "", 0
         self._last = {}
         self._dirty = True
 
@@ -622,14 +631,39 @@ class DriveGoalGraph:
         innate goals, then more context conditions first, then by id."""
         return np.lexsort((np.arange(len(act)), self._origin_rank, -act))
 
+    def _selectable(self, view: StepView) -> np.ndarray:
+        """Available goals, plus the goal selected last step while it is within its
+        ``context_grace`` (its context false for fewer steps than that, not achieved)."""
+        avail = view.available
+        g = self._sel_prev
+        if self.context_grace > 0 and g in view.index:
+            i = view.index[g]
+            if not view.ok[i] and not view.achieved[i] and self._sel_blocked < self.context_grace:
+                avail = avail.copy()
+                avail[i] = True
+        return avail
+
     def select(self, view: StepView, weighted: Mapping[str, float]) -> Selection:
+        sel = self._select(view, weighted)
+        i = view.index.get(sel.goal)
+        if i is not None and sel.goal == self._sel_prev and not view.ok[i]:
+            self._sel_blocked += 1
+            sel = Selection(sel.goal, sel.drive, sel.activation,
+                            sel.reason + f"; kept while its context is false ({self._sel_blocked} step(s):"
+                            f" {view.status(i).reason})", sel.path)
+        else:
+            self._sel_blocked = 0
+        self._sel_prev = sel.goal
+        return sel
+
+    def _select(self, view: StepView, weighted: Mapping[str, float]) -> Selection:
         if self.selection == "drive_first":
             return self._select_drive_first(view, weighted)
         act = view.act
         live = act > self.min_activation
         order = view.ranking()
         order = order[live[order]]
-        avail = view.available[order]
+        avail = self._selectable(view)[order]
         first = int(np.argmax(avail)) if avail.any() else len(order)
         skipped = [view.status(int(i)) for i in order[: min(first, 5)]]
         n_skipped = first
@@ -661,7 +695,7 @@ class DriveGoalGraph:
         one it activates most (ties as in ``ranking``). A drive without an available goal
         passes control to the next one (4.3.4: the task drive without bricks -> novelty)."""
         at = self._at
-        avail = view.available
+        avail = self._selectable(view)
         passed: list[str] = []
         order = sorted(
             (d for d in self.drive_names if float(weighted.get(d, 0.0)) > self.min_activation),
