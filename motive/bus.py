@@ -300,9 +300,18 @@ class Bus:
         self.session.put(key, payload)
 
     def subscribe(
-        self, kd: KeyDef, callback: Callable[[Received[Any]], None], **params: str
+        self, kd: KeyDef, callback: Callable[[Received[Any]], None], *, ordered: bool = False,
+        **params: str,
     ) -> None:
-        """Call ``callback`` (in a Zenoh thread) with every valid sample on ``kd``."""
+        """Call ``callback`` (in a Zenoh thread) with every valid sample on ``kd``.
+
+        By default zenoh-python runs each subscription's callback in a Python thread of its own,
+        so samples of *different* subscriptions may be handled out of their arrival order.
+        ``ordered=True`` runs the callback in the Zenoh network thread instead: the callbacks
+        of every ordered subscription of this bus then run one after the other in the order
+        the samples arrived (zenoh keeps a session's samples of one priority in order). Only for
+        short callbacks that never block (a queue put, a condition notify).
+        """
         expr = self.key(kd, **params)
         assert kd.schema is not None
         schema = kd.schema
@@ -342,7 +351,8 @@ class Bus:
             except Exception:  # a bad callback must not kill the Zenoh thread
                 log.exception("callback for '%s' failed", key)
 
-        self._handles.items.append(self.session.declare_subscriber(expr, on_sample))
+        handler = zenoh.handlers.Callback(on_sample, indirect=False) if ordered else on_sample
+        self._handles.items.append(self.session.declare_subscriber(expr, handler))
 
     def latest(self, kd: KeyDef, **params: str) -> Latest[Any]:
         """A latest-value subscription."""
@@ -350,10 +360,11 @@ class Bus:
         self.subscribe(kd, holder._set, **params)
         return holder
 
-    def inbox(self, kd: KeyDef, maxsize: int = 1000, **params: str) -> Inbox[Any]:
-        """A queued subscription (the oldest sample is dropped when full, and counted)."""
+    def inbox(self, kd: KeyDef, maxsize: int = 1000, *, ordered: bool = False, **params: str) -> Inbox[Any]:
+        """A queued subscription (the oldest sample is dropped when full, and counted);
+        ``ordered``: see :meth:`subscribe`."""
         box: Inbox[Any] = Inbox(maxsize)
-        self.subscribe(kd, box._put, **params)
+        self.subscribe(kd, box._put, ordered=ordered, **params)
         return box
 
     def subscribe_raw(self, expr: str, callback: Callable[[zenoh.Sample], None]) -> None:

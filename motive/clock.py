@@ -53,7 +53,9 @@ class AckCollector:
         self.required = set(required)
         self._acked: dict[str, int] = {}
         self._cond = threading.Condition()
-        bus.subscribe(CLOCK_ACK, self._on_ack, service="*")
+        # ordered: handled in arrival order with the robot side's command inboxes (also ordered),
+        # so a command published before the ack is queued before the ack is counted
+        bus.subscribe(CLOCK_ACK, self._on_ack, ordered=True, service="*")
 
     def _on_ack(self, item: Received[ClockAck]) -> None:
         with self._cond:

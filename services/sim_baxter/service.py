@@ -48,9 +48,12 @@ class SimService(Service[SimConfig]):
         self._reset_req: list[int] = []
         self._reset_done = threading.Condition()
         self._resets = 0
-        self.joint_box = bus.inbox(K.CMD_JOINTS, 1000, limb="*")
-        self.grip_box = bus.inbox(K.CMD_GRIPPER, 1000, side="*")
-        self.say_box = bus.inbox(K.CMD_SAY, 1000)
+        # ordered (with the AckCollector's subscription): zenoh-python otherwise runs each
+        # subscription's callback in a thread of its own, and an ack could be counted before a
+        # command published ahead of it was queued: the command then applied one sensor period late
+        self.joint_box = bus.inbox(K.CMD_JOINTS, 1000, ordered=True, limb="*")
+        self.grip_box = bus.inbox(K.CMD_GRIPPER, 1000, ordered=True, side="*")
+        self.say_box = bus.inbox(K.CMD_SAY, 1000, ordered=True)
         self.acks = AckCollector(bus, config.ack_from) if config.mode == "lockstep" else None
         bus.queryable(K.SIM_RESET, self._on_reset)
         self.clock_pub = bus.publisher(K.CLOCK)

@@ -40,7 +40,7 @@ def write_scenario(tmp: Path, base: str = "bootstrap", **over: object) -> Path:
 class Driver:
     """Drives a lockstep sim whose ``ack_from`` is ``[service]``: one ``step`` = one tick."""
 
-    def __init__(self, bus: Bus, service: str = "test") -> None:
+    def __init__(self, bus: Bus, service: str = "test", declare: bool = True) -> None:
         self.bus = bus
         bus.declare_health(service)  # a lockstep sim waits for its acknowledgers to be alive
         self.clock = ClockFollower(bus, service)
@@ -50,13 +50,13 @@ class Driver:
         self.events = bus.inbox(K.SIM_EVENTS, 10000)
         self.seen_events: list = []
         self.tick = -1
-        # declared up front, as an executive does: the first put on a freshly declared
-        # publisher may reach the sim after an ack sent right behind it
-        for limb in ("right", "left", "head"):
-            bus.publisher(K.CMD_JOINTS, limb=limb)
-        for side in ("right", "left"):
-            bus.publisher(K.CMD_GRIPPER, side=side)
-        bus.publisher(K.CMD_SAY)
+        if declare:  # publishers declared up front, as an executive does (not required: the
+            # sim handles commands and acks in arrival order, test_motion.py)
+            for limb in ("right", "left", "head"):
+                bus.publisher(K.CMD_JOINTS, limb=limb)
+            for side in ("right", "left"):
+                bus.publisher(K.CMD_GRIPPER, side=side)
+            bus.publisher(K.CMD_SAY)
 
     def first(self, timeout: float = 30.0) -> int:
         """Wait for the first clock (a sim started before this subscribed republishes on ack)."""
@@ -75,14 +75,19 @@ class Driver:
             c = self.clock.wait_tick(self.tick, timeout)
             assert c is not None, f"no tick after {self.tick}"
             self.tick = c.tick
-        # truth of this tick was published just before its clock
-        deadline = time.monotonic() + 5
+        # truth of this tick was published just before its clock, the joints of the tick's last
+        # sensor period before that (stamped with the clock's sim_time); each subscription's
+        # callback runs in a thread of its own, so they may be handled after the clock's. Joint
+        # samples are best effort: if the last one was dropped, the newest of the tick will do
+        now = time.monotonic()
+        deadline, last_wait = now + 5, now + 0.5
         while time.monotonic() < deadline:
-            t = self.truth.get()
-            if t is not None and t.tick >= self.tick:
+            t, js = self.truth.get(), self.joints.get()
+            if t is not None and t.tick >= self.tick and js is not None and js.tick >= self.tick and (
+                    js.stamp >= c.sim_time - 1e-9 or time.monotonic() > last_wait):
                 return t
-            time.sleep(0.01)
-        raise TimeoutError(f"no sim/truth for tick {self.tick}")
+            time.sleep(0.005)
+        raise TimeoutError(f"no sim/truth or joint state for tick {self.tick}")
 
     def drain_events(self) -> list:
         self.seen_events += [r.msg for r in self.events.drain()]

@@ -29,16 +29,43 @@ def test_joint_command_reaches_target(stack) -> None:
             assert abs(q[n] - v) < TOLERANCE, (n, q[n], v)
         assert abs(q["right_e0"] - q0["right_e0"]) < 0.02  # untouched joint held
         # rate limit: a slow command is still on its way after one tick
+        t0 = drv.clock.last.sim_time  # the command applies from here (the next sensor period)
         drv.arm(["right_s0"], [0.5], speed=0.1)  # 0.8 rad at 0.15 rad/s
         drv.step()
-        mid = drv.q()["right_s0"]
-        assert -0.3 + 0.10 < mid < -0.3 + 0.20, mid
+        js = drv.joints.get()
+        mid = dict(zip(js.names, js.position, strict=True))["right_s0"]
+        # 1.0 s of motion, less if the tick's last joint samples were dropped (best effort)
+        dt = js.stamp - t0
+        assert js.tick == drv.tick and dt > 0.45, (js.tick, drv.tick, dt)
+        assert -0.3 + 0.10 * dt < mid < -0.3 + 0.20 * dt, (mid, dt)
         # velocity mode on the head: 0.5 rad/s for one tick
         drv.arm(["head_pan"], [0.5], side="head", mode="velocity")
         drv.step()
         drv.arm(["head_pan"], [0.0], side="head", mode="velocity")
         drv.step()
         assert abs(drv.q()["head_pan"] - 0.5) < 0.05
+    assert stack.stop("sim_baxter") == 0
+
+
+def test_a_command_sent_before_the_ack_applies_from_the_next_tick(stack) -> None:
+    """Lockstep: a command published before ClockAck(k) drives the joint from the first
+    sensor period of tick k+1, also as the first put on a freshly declared publisher. Velocity
+    pulses of one tick at 0.5 rad/s: a start or a stop one sensor period late leaves the head
+    0.05 rad off (the sim once counted the ack before the command queued ahead of it: zenoh
+    runs each subscription's callback in a thread of its own unless it is ordered)."""
+    start_sim(stack, "ack_from=[test]", "cameras=false")
+    with stack.bus("test") as bus:
+        drv = Driver(bus, declare=False)
+        drv.first()
+        drv.step()
+        for i in range(8):
+            sign = 1.0 if i % 2 == 0 else -1.0
+            drv.arm(["head_pan"], [0.5 * sign], side="head", mode="velocity")
+            drv.step()
+            drv.arm(["head_pan"], [0.0], side="head", mode="velocity")
+            drv.step(2)  # the PD motor settles on the setpoint
+            want = 0.5 if sign > 0 else 0.0
+            assert abs(drv.q()["head_pan"] - want) < TOLERANCE, (i, drv.q()["head_pan"], want)
     assert stack.stop("sim_baxter") == 0
 
 
