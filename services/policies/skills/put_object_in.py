@@ -3,7 +3,7 @@
 Places: ``assembly_area``, ``storage_area``, ``basket`` (flat areas or a container:
 the piece is released above their top), or ``green_brick`` (on top of the green brick,
 the one nearest the assembly area). In an area the release spot is the free point
-farthest from the pieces already there. Phases: carry -> lower -> release -> retreat, one
+farthest from the pieces already there that the arm reaches. Phases: carry -> lower -> release -> retreat, one
 tick each when nothing goes wrong; success once the gripper no longer holds the piece
 (that tick's motion is the retreat straight up).
 Params: ``place`` (class), ``held_height`` (m, default from the grasp or 0.05), ``object``
@@ -42,15 +42,21 @@ class PutObjectIn(GraspFirstSkill):
             others = [np.array(o.position[:2]) for o in obs.objects()
                       if o.cls not in AREAS and o.track_id != area.track_id
                       and np.all(np.abs(np.array(o.position[:2]) - c[:2]) <= half + 0.05)]
-            best, best_d = c[:2], -1.0
+            cands = []
             for gx in np.linspace(-1, 1, 5):
                 for gy in np.linspace(-1, 1, 5):
                     p = c[:2] + np.array([gx, gy]) * half
                     d = min((float(np.linalg.norm(p - o)) for o in others), default=1.0)
                     d -= 0.01 * float(np.linalg.norm(p - c[:2]))  # prefer the centre among equals
-                    if d > best_d:
-                        best, best_d = p, d
-            return np.array([best[0], best[1], c[2]])
+                    cands.append((-d, len(cands), p))
+            cands.sort(key=lambda t: (t[0], t[1]))
+            # the free spot farthest from the pieces there that the arm can reach (a corner
+            # of the basket, far to the left, is out of the right arm's reach with a piece)
+            for _, _, p in cands:
+                spot = np.array([p[0], p[1], c[2]])
+                if self._reachable(spot):
+                    return spot
+            return np.array([cands[0][2][0], cands[0][2][1], c[2]])
         objs = obs.objects(self.place)
         if not objs:
             raise SkillError(f"place {self.place} not perceived")
@@ -61,12 +67,24 @@ class PutObjectIn(GraspFirstSkill):
             o = obs.nearest(self.place)
         return np.array(o.position, dtype=float)
 
+    def _reachable(self, spot: np.ndarray) -> bool:
+        """Both the carry and the release point over ``spot`` have an IK solution."""
+        saved, self.spot = self.spot, spot
+        try:
+            pts = [self.release_point(), self.carry_point(None)]
+        finally:
+            self.spot = saved
+        for q in pts:
+            if not (self.kin.reachable(tuple(q), 0.0) or self.kin.reachable(tuple(q), np.pi)):
+                return False
+        return True
+
     def release_point(self) -> np.ndarray:
         assert self.spot is not None
         z = self.spot[2] + self.held_height / 2 + self.cfg.release_clearance
         return np.array([self.spot[0], self.spot[1], z])
 
-    def carry_point(self, obs: Observation) -> np.ndarray:
+    def carry_point(self, obs: Observation | None) -> np.ndarray:
         assert self.spot is not None
         z = max(self.release_point()[2] + self.cfg.approach_height, self.spot[2] + self.cfg.carry_height)
         return np.array([self.spot[0], self.spot[1], z])
