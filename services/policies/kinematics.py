@@ -114,6 +114,9 @@ class ArmKinematics:
         self.upper = np.array([pb.getJointInfo(self._body, i, physicsClientId=self._cid)[9] for i in self._jidx])
         self.velocity_limit = np.array(vmax)
         self._arm_in_movable = [self._movable.index(i) for i in self._jidx]
+        # positions of every movable joint of this private model (only _set changes them)
+        self._q_movable = np.array([pb.getJointState(self._body, j, physicsClientId=self._cid)[0]
+                                    for j in self._movable])
         self.ready = np.array(READY[side])
         # the safe/ready pose: the tool 0.25 m above the table's near half, pointing down
         ready_pos = (0.62, -0.28 if side == "right" else 0.28, 0.06)
@@ -128,8 +131,10 @@ class ArmKinematics:
 
     # --- low level ---------------------------------------------------------------
     def _set(self, q: np.ndarray) -> None:
-        for i, v in zip(self._jidx, q, strict=True):
-            pb.resetJointState(self._body, i, float(v), physicsClientId=self._cid)
+        # one call for the 7 joints (a resetJointState each cost ~11 us, most of an IK solve)
+        pb.resetJointStatesMultiDof(self._body, self._jidx, [[float(v)] for v in q],
+                                    physicsClientId=self._cid)
+        self._q_movable[self._arm_in_movable] = q
 
     def _tool_pose(self) -> tuple[np.ndarray, np.ndarray]:
         st = pb.getLinkState(self._body, self._tool, computeForwardKinematics=True, physicsClientId=self._cid)
@@ -168,7 +173,7 @@ class ArmKinematics:
             eo = self._rot_error(o, quat)
             if np.linalg.norm(ep) < 1e-4 and np.linalg.norm(eo) < 1e-3:
                 break
-            allq = [pb.getJointState(self._body, j, physicsClientId=self._cid)[0] for j in self._movable]
+            allq = self._q_movable.tolist()  # what getJointState would read: only _set moves joints
             jl, ja = pb.calculateJacobian(
                 self._body, self._tool, (0, 0, 0), allq, zeros, zeros, physicsClientId=self._cid
             )
