@@ -148,6 +148,16 @@ class PerceptionCore:
         self._light = 0.0
         self._scene_scalars: dict[str, float] = {}
         self.timings: dict[str, float] = {}
+        # (head Image, its CameraInfo, humans) found ahead of the tick (detect_humans), or None
+        self.head_ahead: tuple[Image, CameraInfo, list[Human]] | None = None
+
+    def detect_humans(self, img: Image, info: CameraInfo, detector: HumanDetector) -> list[Human]:
+        """The humans of a head frame, as :meth:`step` finds them (raises FrameError), with a
+        detector of the caller's (the service runs this ahead of the tick in a thread of its
+        own and puts ``(img, info, humans)`` in ``head_ahead``, which ``step`` then uses for
+        that very frame: the same result, off the tick's critical path)."""
+        rgb, _ = decode_frame(img, info, False, self.cfg.width, self.cfg.height)
+        return detector.detect(rgb)
 
     def _camera(self, info: CameraInfo) -> CameraModel:
         m = self._cams.get(info.camera)
@@ -232,12 +242,18 @@ class PerceptionCore:
         scene = self._scene
         s = counts(scene, holding, self.grasp.held_cls)
 
-        head = self._frame("head", inp.head, inp.head_info, False)
-        if head is not None:
-            self._people = self.humans.detect(head[0])
+        pre = self.head_ahead
+        if inp.head is not None and pre is not None and pre[0] is inp.head and pre[1] is inp.head_info:
+            # the same frame and info, decoded and searched ahead of the tick (detect_humans)
+            self._people = pre[2]
             self._people_cam = self._camera(inp.head_info)
-        elif inp.head is not None and "head" not in stale:
-            stale.append("head")
+        else:
+            head = self._frame("head", inp.head, inp.head_info, False)
+            if head is not None:
+                self._people = self.humans.detect(head[0])
+                self._people_cam = self._camera(inp.head_info)
+            elif inp.head is not None and "head" not in stale:
+                stale.append("head")
         people = self._people
 
         # objects with distance and angle from each gripper tip

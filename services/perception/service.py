@@ -25,7 +25,8 @@ from motive.keys import CAMERA_IMAGE, CAMERA_INFO, CLOCK, GRIPPER, JOINTS, PERCE
 from motive.messages import Clock
 from motive.service import Service
 from services.perception.config import Config
-from services.perception.percept import SIDES, Inputs, PerceptionCore
+from services.perception.humans import HumanDetector
+from services.perception.percept import SIDES, FrameError, Inputs, PerceptionCore
 
 
 class PerceptionService(Service[Config]):
@@ -56,6 +57,14 @@ class PerceptionService(Service[Config]):
         self.latency: list[float] = []
         self._done: dict[str, int] = {}  # camera -> tick of the last frame processed
         self.stats: Counter[str] = Counter()
+        # the head frame's humans are searched as soon as the frame arrives (the simulator sends
+        # it before the ceiling frame), in parallel with the rest of the tick: OpenCV releases
+        # the GIL. The tick then uses that result for that frame (PerceptionCore.head_ahead).
+        self._ahead = threading.Condition()
+        self._ahead_busy: object | None = None  # the head Image being searched
+        self._ahead_detector = HumanDetector(cfg.humans)
+        self._ahead_stop = threading.Event()
+        self._ahead_thread = threading.Thread(target=self._head_ahead, name="head-ahead", daemon=True)
 
     # sources the tick waits for (stamped k); the others are used as they are
     def _wait_for(self) -> list[str]:
@@ -112,6 +121,8 @@ class PerceptionService(Service[Config]):
                 inp.grippers[side] = g
             if r is not None:
                 inp.ranges[side] = r
+        if inp.head is not None:
+            self._await_ahead(inp.head)
         t0 = time.perf_counter()
         percept = self.core.step(inp, sorted(set(stale)))
         self.pub.put(percept)
@@ -125,7 +136,50 @@ class PerceptionService(Service[Config]):
                 dict(self.core.errors),
             )
 
+    def _head_ahead(self) -> None:
+        head, info_of = self.src["head"], self.src["head_info"]
+        seq = head.seq
+        while not self._ahead_stop.is_set():
+            img = head.wait(0.2, after_seq=seq)
+            if img is None:
+                continue
+            seq = head.seq
+            info = info_of.get()
+            if info is None or info.tick != img.tick:  # the info is sent just before its image
+                info_of.wait(0.05, after_seq=info_of.seq)
+                info = info_of.get()
+                if info is None or info.tick != img.tick:
+                    continue  # the tick decodes it itself
+            with self._ahead:
+                self._ahead_busy = img
+            try:
+                people = self.core.detect_humans(img, info, self._ahead_detector)
+                result = (img, info, people)
+            except FrameError:
+                result = None  # the tick decodes it itself, counting the error
+            except Exception:  # noqa: BLE001 - never die; the tick does the work itself
+                self.log.exception("head frame of tick %d: search ahead failed", img.tick)
+                result = None
+            with self._ahead:
+                if result is not None:
+                    self.core.head_ahead = result
+                self._ahead_busy = None
+                self._ahead.notify_all()
+
+    def _await_ahead(self, img: object) -> None:
+        """If ``img`` is being searched ahead, wait for that (rather than search it twice)."""
+        with self._ahead:
+            self._ahead.wait_for(lambda: self._ahead_busy is not img, timeout=self.config.wait_timeout)
+
     def run(self, stop: threading.Event) -> None:
+        self._ahead_thread.start()
+        try:
+            self._run(stop)
+        finally:
+            self._ahead_stop.set()
+            self._ahead_thread.join(timeout=1.0)
+
+    def _run(self, stop: threading.Event) -> None:
         while not stop.is_set():
             item: Received[Clock] | None = self.clock.get(timeout=0.2)
             if item is None:

@@ -111,7 +111,8 @@ class SimService(Service[SimConfig]):
 
     def publish_tick(self, tick: int) -> None:
         if self.config.cameras:
-            for info, img in self.sim.render(tick):
+            # the head frame first: perception searches it for humans while the ceiling renders
+            for info, img in self.sim.render_each(tick, ("head", "ceiling")):
                 self.bus.publish(K.CAMERA_INFO, info, camera=info.camera)
                 self.bus.publish(K.CAMERA_IMAGE, img, camera=img.camera)
         for ev in self.sim.take_events():

@@ -414,10 +414,16 @@ class Sim:
                 p.changeVisualShape(body, -1, rgbaColor=rgba, physicsClientId=self.cid)
 
     def render(self, tick: int) -> list[tuple[CameraInfo, Image]]:
+        """(info, image) of every camera (ceiling, head)."""
+        return list(self.render_each(tick, tuple(self.cams)))
+
+    def render_each(self, tick: int, order: tuple[str, ...]):  # noqa: ANN201 - a generator
+        """(info, image) of each camera in ``order``, each yielded as soon as it is rendered (the
+        service publishes it before rendering the next: the frames do not depend on the order)."""
         self.place_cameras()
         amb, dif = self.light.coefficients()
-        out = []
-        for name, cam in self.cams.items():
+        for name in order:
+            cam = self.cams[name]
             t0 = time.thread_time()
             fr = self.render_frame(name, amb, dif)
             fr.rgb = self.noise.apply(fr.rgb, self.seed, name, tick)
@@ -431,8 +437,7 @@ class Sim:
                         encoding="rgb8", data=fr.rgb.tobytes(),
                         depth_encoding="32FC1" if fr.depth is not None else "",
                         depth=fr.depth.astype("<f4").tobytes() if fr.depth is not None else b"")
-            out.append((info, img))
-        return out
+            yield info, img
 
     def truth(self, tick: int) -> SimTruth:
         objs = []

@@ -114,3 +114,36 @@ def test_calibrate_is_isotonic() -> None:
     assert estimate(500, LightConfig(brightness=br, level=lv)) == 1.0
     with pytest.raises(ValueError):
         calibrate([(1.0, 0.5)])
+
+
+def test_humans_searched_ahead_give_the_same_percept(tmp_path: Path) -> None:
+    """The service searches the head frame for humans as soon as it arrives
+    (PerceptionCore.detect_humans into head_ahead); the tick then uses that result for that
+    very frame and info only, and the percept is the one the tick would have made itself."""
+    from services.perception.humans import HumanDetector
+    from services.perception.percept import Inputs, PerceptionCore
+    from tests.perception.helpers import clock
+    from tests.perception.scenes import CEILING, HEAD
+
+    with World(tmp_path) as w:
+        w.brick("green_brick", 0.9, 0.0)
+        w.human("verifier", 1, 0.42, True)
+        w.human("collector", 2, -0.42, False)
+        img, info = w.render(CEILING, 0.6, 0)
+        head, hinfo = w.render(HEAD, 0.6, 0)
+    cfg = Config()
+    plain, ahead = PerceptionCore(cfg), PerceptionCore(cfg)
+    ahead.head_ahead = (head, hinfo, ahead.detect_humans(head, hinfo, HumanDetector(cfg.humans)))
+    a = plain.step(Inputs(clock=clock(0), ceiling=img, ceiling_info=info, head=head, head_info=hinfo))
+    b = ahead.step(Inputs(clock=clock(0), ceiling=img, ceiling_info=info, head=head, head_info=hinfo))
+    assert a == b and {h.role for h in a.humans} == {"verifier", "collector"}
+    # used for that frame only: a result ahead for another frame is ignored
+    other = PerceptionCore(cfg)
+    other.head_ahead = (img, hinfo, [])  # not this head frame
+    c = other.step(Inputs(clock=clock(0), ceiling=img, ceiling_info=info, head=head, head_info=hinfo))
+    assert c == a
+    # and it is what the tick reads: a (wrong) result ahead for this frame shows
+    fake = PerceptionCore(cfg)
+    fake.head_ahead = (head, hinfo, [])
+    d = fake.step(Inputs(clock=clock(0), ceiling=img, ceiling_info=info, head=head, head_info=hinfo))
+    assert d.humans == [] and d.scalars["human_present"] == 0.0

@@ -81,3 +81,18 @@ def test_physics_rate_must_be_a_multiple_of_the_sensor_rate() -> None:
     sc = load_scenario(scenario_path("operational"))
     with pytest.raises(ValueError, match="physics_hz"):
         Sim(SimConfig(physics_hz=125, sensor_hz=10), sc)
+
+
+def test_frames_do_not_depend_on_the_render_order() -> None:
+    """The service renders (and publishes) the head frame first: the same frames, noise included."""
+    sc = load_scenario(scenario_path("operational"))
+    sim = Sim(SimConfig(scenario="operational"), sc)
+    try:
+        for tick in (3, 4):
+            a = {img.camera: (img.data, img.depth, info.pose) for info, img in sim.render(tick)}
+            b = {img.camera: (img.data, img.depth, info.pose)
+                 for info, img in sim.render_each(tick, ("head", "ceiling"))}
+            assert a == b
+        assert [img.camera for _, img in sim.render_each(5, ("head", "ceiling"))] == ["head", "ceiling"]
+    finally:
+        sim.close()
