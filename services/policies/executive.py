@@ -44,6 +44,9 @@ Preemption rule (when the selected goal changes while a policy runs):
   policy does not use a held piece (put_object_in, show_object), the executive first
   sets it down on the table below (``set_down``), then switches; the same when a policy
   that needs a free gripper (grasp, push, press) is to start while something is held;
+- a piece that has been presented (show_object's present phase) goes back (the put or
+  set-down that returns it runs on) before a show starts again: otherwise the goal of
+  showing, available as long as a piece is held, had the same piece shown over and over;
 - the interrupted policy is reported ``aborted`` with the reason; it is not recorded as
   a failure in the LTM contexts.
 
@@ -434,6 +437,9 @@ class Executive:
         achieved = set(mot.achieved) if mot is not None else set()
         statuses: list[PolicyStatus] = []
         cur = self.current
+        if self._holding_shown and not obs.holding:  # the shown piece was put back here
+            self.shown_xy.append(np.asarray(obs.tool[:2], dtype=float).copy())
+            self._holding_shown = False
         if not (obs.percept and obs.percept.humans):
             self.shown_xy = []  # a new visitor has seen nothing
 
@@ -444,6 +450,9 @@ class Executive:
             sk = cur.skill
             if sk is not None and sk.atomic() and cur.atomic_waited < self.cfg.atomic_ticks:
                 cur.atomic_waited += 1  # finish the atomic phase first
+            elif (self._holding_shown and obs.holding and cur.kind in ("put_object_in", "set_down")
+                  and self._next_policy(goal_id, obs) == "show_object"):
+                pass  # a shown piece goes back before another is shown (not the same one again)
             elif obs.holding and cur.kind != "set_down" and not self._next_uses_held(goal_id, obs):
                 statuses.append(self._status(obs, cur, None, "aborted", f"preempted by {goal_id or 'no goal'}"))
                 self.stats["aborted"] += 1
@@ -493,6 +502,8 @@ class Executive:
             res = cur.skill.step(obs)
             if cur.skill.held:
                 self.held = dict(cur.skill.held)
+            if cur.kind == "show_object" and cur.skill.phase == "present":
+                self._holding_shown = True  # the piece in the gripper has been presented
         if res.result in ("success", "failure"):
             self._end(obs, cur, res)
             if res.result == "failure":
@@ -581,14 +592,18 @@ class Executive:
                 pass
         action.arm, action.mode, action.gripper = obs.q.copy(), "position", "open"
 
-    def _next_uses_held(self, goal_id: str, obs: Observation) -> bool:
+    def _next_policy(self, goal_id: str, obs: Observation) -> str:
+        """The skill the executive would choose for ``goal_id`` now ("" if none)."""
         if not goal_id or self.knowledge is None:
-            return False
+            return ""
         goal = self.knowledge.goal(goal_id)
         if goal is None or goal.origin == "virtual":
-            return False
+            return ""
         chosen = self._choose_policy(goal_id, goal, obs)
-        return chosen is not None and chosen[1] in USES_HELD
+        return chosen[1] if chosen is not None else ""
+
+    def _next_uses_held(self, goal_id: str, obs: Observation) -> bool:
+        return self._next_policy(goal_id, obs) in USES_HELD
 
     def _sync_learner(self, run: Running) -> None:
         if run.kind == "utility_model" and run.goal in self.learners:
@@ -601,11 +616,6 @@ class Executive:
     def _end(self, obs: Observation, run: Running, res: StepResult) -> None:
         ok = res.result == "success"
         self.stats["successes" if ok else "failures"] += 1
-        if ok and run.kind == "show_object":
-            self._holding_shown = True
-        elif run.kind in ("put_object_in", "set_down") and self._holding_shown and not obs.holding:
-            self.shown_xy.append(np.asarray(obs.tool[:2], dtype=float).copy())  # where it was put back
-            self._holding_shown = False
         if run.kind == "set_down":
             self.current = None
             return
