@@ -151,6 +151,7 @@ class Executive:
         # pieces shown to the humans in view: where each was put back (xy), so that the next
         # show picks another stored piece (forgotten once nobody is in view)
         self.shown_xy: list[np.ndarray] = []
+        self._reach_cache: dict[tuple[float, float, float], bool] = {}
         self._holding_shown = False
         self.stats = {"ticks": 0, "errors": 0, "successes": 0, "failures": 0, "aborted": 0}
 
@@ -207,6 +208,7 @@ class Executive:
             if place is None and "human" not in params:
                 place = self._served_place(obs)  # a bare sub-goal (G11): the place of the goal it serves
             pieces = obs.objects("assembled_piece")
+            pieces = [o for o in pieces if self._reachable(o)] or pieces
             if place == "storage_area":  # to be stored: never one that already is
                 pref = [o for o in pieces if in_area(obs, o) != "storage_area"]
                 params["avoid_areas"] = ["storage_area"]
@@ -256,9 +258,27 @@ class Executive:
                 best, best_a = g, ga.activation
         return None if best is None else best.target.get("place", "")
 
+    def _reachable(self, o: Any) -> bool:
+        """The arm reaches the pre-grasp point over the object (gripper pointing down, either
+        yaw); answers are cached on a 1 cm grid (a failed IK search costs tens of ms)."""
+        x, y, z = (float(v) for v in o.position[:3])
+        top = z + float(o.size[2]) / 2 if len(o.size) > 2 else z
+        p = (round(x, 2), round(y, 2), round(top + self.cfg.skills.approach_height, 2))
+        ok = self._reach_cache.get(p)
+        if ok is None:
+            ok = self.kin.reachable(p, 0.0) or self.kin.reachable(p, np.pi)
+            if len(self._reach_cache) > 4096:
+                self._reach_cache.clear()
+            self._reach_cache[p] = ok
+        return ok
+
     def _pick(self, obs: Observation, classes: list[str], avoid_inside: bool):
+        """The nearest object of the first class that has one (outside the areas if asked),
+        preferring those the arm can reach (a brick pushed to the far edge of the table is
+        not chosen while another one will do)."""
         for c in classes:
             objs = [o for o in obs.objects(c) if not (avoid_inside and in_area(obs, o))]
+            objs = [o for o in objs if self._reachable(o)] or objs
             if objs:
                 return min(objs, key=lambda o: float(np.linalg.norm(np.array(o.position[:2]) - obs.tool[:2])))
         return None

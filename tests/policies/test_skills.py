@@ -232,3 +232,21 @@ def test_a_piece_in_the_basket_is_not_collected_again(kin):
     obs = w.observe()
     _, params = ex._bind("put_object_in", {"object": "assembled_piece", "place": "basket"}, obs)
     assert params["track_id"] == obs.objects("assembled_piece")[1].track_id
+
+
+def test_a_brick_out_of_reach_is_not_chosen_while_another_will_do(kin):
+    from services.policies.executive import Executive, ExecutiveConfig
+
+    far = Obj("green_brick", [0.92, -0.28])  # pushed to the far edge, nearer the tool (x 0.62)
+    near = Obj("green_brick", [0.45, 0.10])
+    w = KinWorld(kin, [far, near])
+    ex = Executive(ExecutiveConfig(), kin, None, None)
+    obs = w.observe()
+    g = obs.objects("green_brick")
+    _, params = ex._bind("grasp_object", {"object": "brick"}, obs)
+    assert params["track_id"] == next(o.track_id for o in g if o.position[0] < 0.7)
+    # only the far one: it is still the one named (the grasp then reports why it fails)
+    w2 = KinWorld(kin, [Obj("green_brick", [0.92, -0.15])])
+    obs2 = w2.observe()
+    _, params = ex._bind("grasp_object", {"object": "brick"}, obs2)
+    assert params["track_id"] == obs2.objects("green_brick")[0].track_id

@@ -167,7 +167,15 @@ class Skill:
         while True:
             whole = length >= n - 1e-9
             goal = pos if whole else obs.tool + d / n * length
-            res = self._ik(goal + (self._offset if whole else 0.0), yaw, seed, obs.q, speed)
+            try:
+                res = self._ik(goal + (self._offset if whole else 0.0), yaw, seed, obs.q, speed)
+            except IKError:
+                if not (whole and np.any(self._offset)):
+                    raise
+                # aiming past the target left the reach (the arm stalled against something
+                # near the edge of the workspace): aim at the target itself
+                self._offset = np.zeros(3)
+                res = self._ik(goal, yaw, seed, obs.q, speed)
             if length <= self.cfg.min_step or self._feasible(obs, res.q, goal, speed, fine):
                 break
             length = max(self.cfg.min_step, length / 2)

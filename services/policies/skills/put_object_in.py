@@ -38,7 +38,10 @@ class PutObjectIn(GraspFirstSkill):
         if self.place in AREAS:
             area = self.need(obs, self.place)
             c = np.array(area.position, dtype=float)
-            half = np.maximum(np.array(area.size[:2], dtype=float) / 2 - 0.035, 0.0)
+            # a flat area: the piece's half width and a little; a container (the basket): its
+            # walls too (a piece lowered onto a wall stalls the arm)
+            margin = 0.035 + (0.025 if self.place == "basket" else 0.0)
+            half = np.maximum(np.array(area.size[:2], dtype=float) / 2 - margin, 0.0)
             others = [np.array(o.position[:2]) for o in obs.objects()
                       if o.cls not in AREAS and o.track_id != area.track_id
                       and np.all(np.abs(np.array(o.position[:2]) - c[:2]) <= half + 0.05)]
