@@ -25,6 +25,7 @@ from motive.messages import JointCommand, encode  # noqa: E402
 from services.sim_baxter.config import SimConfig  # noqa: E402
 from services.sim_baxter.scenario import load_scenario, scenario_path  # noqa: E402
 from services.sim_baxter.sim import Sim  # noqa: E402
+from services.sim_baxter.world import FLOOR_RGBA  # noqa: E402
 
 CLOCK = time.process_time  # CPU seconds of this process: the sim's own cost, robust to other load
 
@@ -97,6 +98,35 @@ def moving_physics_cost(sim: Sim, ticks: int = 2) -> float:
     return (CLOCK() - t0) / (ticks * sim.cfg.tick_period) * 1000
 
 
+def frame_split(sim: Sim, n: int) -> dict[str, dict[str, float]]:
+    """Where a frame's CPU time goes (``fast`` world): per camera, the frame as rendered, with the
+    collision floor drawn as well (session 2's world: TinyRenderer draws a body without a visual
+    shape as its collision box), and without each big body (what drawing it costs)."""
+    import pybullet as p
+
+    c, w = sim.cid, sim.world
+    bodies = {"table": w.table, "wall": w.wall, "robot": sim.robot.body}
+    out: dict[str, dict[str, float]] = {}
+    for cam in sim.cams:
+        r = out.setdefault(cam, {})
+        r["as rendered"] = frame_costs(sim, n)[cam]
+        p.changeVisualShape(w.floor, -1, rgbaColor=[0.45, 0.45, 0.47, 1], physicsClientId=c)
+        r["+ collision floor drawn"] = frame_costs(sim, n)[cam] - r["as rendered"]
+        p.changeVisualShape(w.floor, -1, rgbaColor=[0, 0, 0, 0], physicsClientId=c)
+        unseen = sim.unseen
+        sim.unseen = {k: ((w.floor_visual, FLOOR_RGBA),) for k in sim.cams}  # render_frame hides it
+        r["- floor look"] = frame_costs(sim, n)[cam] - r["as rendered"]
+        sim.unseen = unseen
+        for label, body in bodies.items():
+            data = [(v[1], v[7]) for v in p.getVisualShapeData(body, physicsClientId=c)]
+            for link, _ in data:
+                p.changeVisualShape(body, link, rgbaColor=[0, 0, 0, 0], physicsClientId=c)
+            r[f"- {label}"] = frame_costs(sim, n)[cam] - r["as rendered"]
+            for link, rgba in data:
+                p.changeVisualShape(body, link, rgbaColor=rgba, physicsClientId=c)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--blocks", type=int, default=5, help="interleaved measurement blocks per mode")
@@ -142,6 +172,12 @@ def main() -> None:
     period = SimConfig().tick_period
     for label, key in (("real-time factor, CPU", "per tick: tick (ms)"), ("real-time factor, wall", "per tick: wall (ms)")):
         print(f"{label:40s}" + "".join(f"{period * 1000 / med[n][key]:10.2f}" for n in labels))
+    print("where a frame's CPU goes (fast; ms, median of 3 blocks; + drawn / - left out)")
+    splits = [frame_split(sims["fast"], args.frames) for _ in range(3)]
+    for cam in splits[0]:
+        print(f"  {cam}: " + ", ".join(f"{k} {statistics.median(s[cam][k] for s in splits):+.1f}"
+                                       if k != "as rendered" else f"{k} {statistics.median(s[cam][k] for s in splits):.1f}"
+                                       for k in splits[0][cam]))
     for sim in sims.values():
         sim.close()
 

@@ -7,11 +7,15 @@ Prints, per variant, the real-time factor (robot seconds per wall second; a tick
 robot time) with and without start-up, and the CPU milliseconds per tick of each process.
 Variants (alternated, --rounds times each, so machine load hits them alike):
 
-- ``before``: the simulator as it was (``physics_hz=240``, ``solver_iterations=50``,
-  ``cull_unseen=false``: the floor drawn in the ceiling frame);
-- ``after``: the defaults.
+- ``before``: the simulator as it was in session 1 (``physics_hz=240``, ``solver_iterations=50``,
+  ``cull_unseen=false``: one floor body, drawn in both frames);
+- ``after``: the defaults;
+- ``base``: the whole code base at git revision ``--base`` (default: the start of session 3,
+  before the head-first overlap, the undrawn collision floor, the faster IK and the ordered
+  command/ack handling), exported with ``git archive`` to a temporary directory and run there
+  by its own copy of this benchmark, its defaults (its ``after``), in the same invocation.
 
-    python bench/bench_stack.py [--steps 100] [--rounds 1] [--variants before,after] [--record]
+    python bench/bench_stack.py [--steps 100] [--rounds 1] [--variants base,after] [--base REV] [--record]
 """
 
 from __future__ import annotations
@@ -36,7 +40,16 @@ TICKS = os.sysconf("SC_CLK_TCK")
 VARIANTS: dict[str, list[str]] = {
     "before": ["physics_hz=240", "solver_iterations=50", "cull_unseen=false"],
     "after": [],
+    "base": [],  # another revision's code (run_base)
 }
+BASE_REV = "c681f09"  # main at the start of session 3
+ROW = re.compile(r"^(CPU ms/tick \S+|real-time factor, with start-up|real-time factor, after tick 0|"
+                 r"load average at the end|RSS MiB all|sim_baxter: physics|sim_baxter: rendering|"
+                 r"sim_baxter: rest \(bus, logic\)|sim_baxter: other threads \(zenoh\))\s+([-0-9.na]+)\s*$")
+KEYS = {"real-time factor, with start-up": "rtf", "real-time factor, after tick 0": "steady",
+        "load average at the end": "load", "sim_baxter: physics": "sim physics",
+        "sim_baxter: rendering": "sim rendering", "sim_baxter: rest (bus, logic)": "sim rest",
+        "sim_baxter: other threads (zenoh)": "sim other threads"}
 # the simulator's pace log (services/sim_baxter/service.py)
 PACE = re.compile(r"([0-9.]+) s wall per tick over the last (\d+) .*?per tick ([0-9.]+) ms CPU of this process, "
                   r"of which physics ([0-9.]+) ms, rendering ([0-9.]+) ms")
@@ -138,12 +151,53 @@ def run_once(steps: int, record: bool, sets: list[str]) -> dict:
     return out
 
 
+def base_tree(rev: str) -> Path:
+    """The code base at ``rev`` in a temporary directory (``git archive``; the repository and its
+    working tree are not touched)."""
+    sha = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short=12", rev], capture_output=True,
+                         text=True, check=True, timeout=30).stdout.strip()
+    out = Path(tempfile.gettempdir()) / f"motive-base-{sha}"
+    if not (out / "bench" / "bench_stack.py").exists():
+        tmp = out.with_suffix(f".{os.getpid()}.tmp")
+        tmp.mkdir(parents=True, exist_ok=True)
+        archive = subprocess.run(["git", "-C", str(REPO), "archive", sha], capture_output=True, check=True,
+                                 timeout=120).stdout
+        subprocess.run(["tar", "-x", "-C", str(tmp)], input=archive, check=True, timeout=120)
+        tmp.replace(out)
+    return out
+
+
+def run_base(rev: str, steps: int, record: bool) -> dict:
+    """One run of revision ``rev``'s own bench_stack (its defaults), parsed into run_once's form
+    (medians of one run are the run's figures)."""
+    tree = base_tree(rev)
+    cmd = [sys.executable, str(tree / "bench" / "bench_stack.py"), "--steps", str(steps), "--variants", "after"]
+    if record:
+        cmd.append("--record")
+    res = subprocess.run(cmd, capture_output=True, text=True, cwd=tree, timeout=3600)
+    if res.returncode:
+        raise RuntimeError(f"revision {rev}: bench_stack failed:\n{res.stdout[-2000:]}\n{res.stderr[-2000:]}")
+    vals: dict[str, float] = {}
+    for line in res.stdout.splitlines():
+        m = ROW.match(line)
+        if m:
+            vals[m.group(1)] = float(m.group(2))
+    out: dict = {KEYS[k]: v for k, v in vals.items() if k in KEYS}
+    out["usage"] = {k.split()[-1]: (v / 1000, 0.0) for k, v in vals.items()
+                    if k.startswith("CPU ms/tick ") and not k.endswith(" all")}
+    out["rss"] = vals.get("RSS MiB all", 0.0)
+    out["steps"] = 1
+    out["sim other"] = out.pop("sim other threads", 0.0) / 1000
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--rounds", type=int, default=1, help="runs per variant (alternated)")
-    ap.add_argument("--variants", default="before,after", help=f"comma-separated, of {sorted(VARIANTS)}")
+    ap.add_argument("--variants", default="base,after", help=f"comma-separated, of {sorted(VARIANTS)}")
     ap.add_argument("--record", action="store_true", help="also run the recorder")
+    ap.add_argument("--base", default=BASE_REV, help=f"git revision of the base variant (default {BASE_REV})")
     args = ap.parse_args()
     names = [v for v in args.variants.split(",") if v]
     unknown = set(names) - set(VARIANTS)
@@ -152,7 +206,10 @@ def main() -> int:
     runs: dict[str, list[dict]] = {n: [] for n in names}
     for _ in range(args.rounds):
         for n in names:
-            runs[n].append(run_once(args.steps, args.record, VARIANTS[n]))
+            if n == "base":
+                runs[n].append(run_base(args.base, args.steps, args.record))
+            else:
+                runs[n].append(run_once(args.steps, args.record, VARIANTS[n]))
     print(f"operational run, {args.steps} steps (1 s of robot time each), lockstep, "
           f"{os.cpu_count()} cores; {args.rounds} run(s) per variant, medians")
     procs = sorted({p for rs in runs.values() for r in rs for p in r["usage"]})
@@ -168,12 +225,13 @@ def main() -> int:
             m[p] = statistics.median(1000 * r["usage"].get(p, (0.0, 0.0))[0] / r["steps"] for r in rs)
             m[p + " rss"] = statistics.median(r["usage"].get(p, (0.0, 0.0))[1] for r in rs)
         m["all"] = sum(m[p] for p in procs)
-        m["all rss"] = sum(m[p + " rss"] for p in procs)
+        m["all rss"] = sum(m[p + " rss"] for p in procs) or statistics.median(r.get("rss", 0.0) for r in rs)
     w = 12
     print(f"{'':32s}" + "".join(f"{n:>{w}s}" for n in names))
     for n, sets in VARIANTS.items():
         if n in names:
-            print(f"  {n}: {' '.join(sets) or 'defaults'}")
+            what = f"revision {args.base}, its defaults" if n == "base" else " ".join(sets) or "defaults"
+            print(f"  {n}: {what}")
     rows = [("real-time factor, with start-up", "rtf", "{:.2f}"),
             ("real-time factor, after tick 0", "steady", "{:.2f}"),
             ("load average at the end", "load", "{:.1f}")]

@@ -141,6 +141,7 @@ class PerceptionCore:
         self.memory = SceneMemory(cfg.occlusion_margin, cfg.region_keep)
         self._singles = {n for n, c in cfg.objects.classes.items() if c.single}
         self.errors: Counter[str] = Counter()
+        self.counts: Counter[str] = Counter()  # how often a path was taken (head_searched_ahead)
         self._cams: dict[str, CameraModel] = {}
         self._scene: list[SceneObject] = []
         self._people: list[Human] = []
@@ -245,6 +246,7 @@ class PerceptionCore:
         pre = self.head_ahead
         if inp.head is not None and pre is not None and pre[0] is inp.head and pre[1] is inp.head_info:
             # the same frame and info, decoded and searched ahead of the tick (detect_humans)
+            self.counts["head_searched_ahead"] += 1
             self._people = pre[2]
             self._people_cam = self._camera(inp.head_info)
         else:

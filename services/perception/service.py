@@ -131,9 +131,10 @@ class PerceptionService(Service[Config]):
         if self.published % 60 == 0:
             lat = sorted(self.latency[-60:])
             self.log.info(
-                "tick %d: %d percepts, processing median %.1f ms, %d ticks skipped, frame errors %s",
+                "tick %d: %d percepts, processing median %.1f ms, %d ticks skipped, frame errors %s, "
+                "head frames searched ahead %d",
                 k, self.published, 1000 * lat[len(lat) // 2], self.skipped_ticks,
-                dict(self.core.errors),
+                dict(self.core.errors), self.core.counts["head_searched_ahead"],
             )
 
     def _head_ahead(self) -> None:

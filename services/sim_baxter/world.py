@@ -63,6 +63,7 @@ class World:
     table: int = -1
     floor: int = -1
     floor_visual: int = -1
+    wall: int = -1
     lamp_bulb: int = -1
 
     def build_static(self, split_floor: bool = True) -> None:
@@ -94,7 +95,7 @@ class World:
         p.changeDynamics(self.table, -1, lateralFriction=0.6, physicsClientId=c)
         # the room's far wall behind the humans (visual only): the head camera sees the room
         vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[0.02, 3.0, 1.3], rgbaColor=[0.67, 0.71, 0.75, 1], physicsClientId=c)
-        p.createMultiBody(0, -1, vis, [WALL_X, 0, FLOOR_Z + 1.3], physicsClientId=c)
+        self.wall = p.createMultiBody(0, -1, vis, [WALL_X, 0, FLOOR_Z + 1.3], physicsClientId=c)
         self._build_lamp()
 
     def _build_lamp(self) -> None:

@@ -137,6 +137,7 @@ def test_humans_searched_ahead_give_the_same_percept(tmp_path: Path) -> None:
     a = plain.step(Inputs(clock=clock(0), ceiling=img, ceiling_info=info, head=head, head_info=hinfo))
     b = ahead.step(Inputs(clock=clock(0), ceiling=img, ceiling_info=info, head=head, head_info=hinfo))
     assert a == b and {h.role for h in a.humans} == {"verifier", "collector"}
+    assert ahead.counts["head_searched_ahead"] == 1 and plain.counts["head_searched_ahead"] == 0
     # used for that frame only: a result ahead for another frame is ignored
     other = PerceptionCore(cfg)
     other.head_ahead = (img, hinfo, [])  # not this head frame
