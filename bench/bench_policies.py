@@ -41,6 +41,61 @@ CYCLE = [("put_object_in", {"object": "green_brick", "place": "assembly_area"}),
          ("put_object_in", {"object": "assembled_piece", "place": "storage_area"})]
 
 
+class Session2IK(ArmKinematics):
+    """The IK as it was before session 3 (each joint set by its own resetJointState, the
+    Jacobian's joint vector read back joint by joint): the same solutions, side by side."""
+
+    def _set(self, q: np.ndarray) -> None:
+        import pybullet as pb
+
+        for i, v in zip(self._jidx, q, strict=True):
+            pb.resetJointState(self._body, i, float(v), physicsClientId=self._cid)
+
+    def _dls(self, q: np.ndarray, pos: np.ndarray, quat: np.ndarray, iters: int) -> np.ndarray:
+        import pybullet as pb
+
+        zeros = [0.0] * len(self._movable)
+        for _ in range(iters):
+            self._set(q)
+            p, o = self._tool_pose()
+            ep = pos - p
+            eo = self._rot_error(o, quat)
+            if np.linalg.norm(ep) < 1e-4 and np.linalg.norm(eo) < 1e-3:
+                break
+            allq = [pb.getJointState(self._body, j, physicsClientId=self._cid)[0] for j in self._movable]
+            jl, ja = pb.calculateJacobian(self._body, self._tool, (0, 0, 0), allq, zeros, zeros,
+                                          physicsClientId=self._cid)
+            J = np.vstack([np.array(jl)[:, self._arm_in_movable], 0.3 * np.array(ja)[:, self._arm_in_movable]])
+            e = np.concatenate([ep, 0.3 * eo])
+            dq = J.T @ np.linalg.solve(J @ J.T + 0.02 * np.eye(6), e)
+            q = self.clip(q + np.clip(dq, -0.3, 0.3))
+        return q
+
+
+def ik_side_by_side(n: int = 60, blocks: int = 5) -> tuple[dict[str, list[float]], bool]:
+    """CPU ms per IK solve, now and session 2's, interleaved blocks on the same targets; and
+    whether both give the same joint angles (bit for bit)."""
+    kins = {"IK": ArmKinematics("right"), "IK, session 2's code": Session2IK("right")}
+    rng = np.random.default_rng(0)
+    targets = [(rng.uniform(0.45, 0.8), rng.uniform(-0.5, 0.1), rng.uniform(-0.17, 0.1)) for _ in range(n)]
+    out: dict[str, list[float]] = {k: [] for k in kins}
+    sols: dict[str, list] = {k: [] for k in kins}
+    for _ in range(blocks):
+        for name, kin in kins.items():
+            for t in targets:
+                t0 = time.process_time()
+                try:
+                    q = kin.ik(t, seed=kin.ready).q.tolist()
+                except ValueError:
+                    q = None
+                out[name].append((time.process_time() - t0) * 1000)
+                sols[name].append(q)
+    for kin in kins.values():
+        kin.close()
+    a, b = sols.values()
+    return out, a == b
+
+
 def pct(xs: list[float], p: float) -> float:
     return float(np.percentile(xs, p)) if xs else float("nan")
 
@@ -130,12 +185,21 @@ def on_sim(seeds: int) -> tuple[dict[str, dict[str, list[float]]], list[float], 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--in-process-only", action="store_true", help="skip the skills on the live sim")
     args = ap.parse_args()
+    ik, same = ik_side_by_side()
+    print("IK side by side, CPU ms per solve (60 targets x 5 interleaved blocks)   p50     p90   mean")
+    for k, v in ik.items():
+        print(f"  {k:<66} {pct(v, 50):7.2f} {pct(v, 90):7.2f} {statistics.mean(v):6.2f}")
+    print(f"  same joint angles: {same}")
     kin = ArmKinematics("right")
     ip = in_process(kin)
     print("in-process (ms)            p50     p90     p99")
     for k, v in ip.items():
         print(f"  {k:<22} {pct(v, 50):7.2f} {pct(v, 90):7.2f} {pct(v, 99):7.2f}")
+    if args.in_process_only:
+        kin.close()
+        return
     res, step_ms, tick_wall = on_sim(args.seeds)
     print(f"\nskills on the sim ({args.seeds} seeds each; 1 tick = 1 s robot time)")
     print("  skill            success  ticks med [min-max]   wall s med  wall s/tick")

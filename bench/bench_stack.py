@@ -10,6 +10,7 @@ Variants (alternated, --rounds times each, so machine load hits them alike):
 - ``before``: the simulator as it was in session 1 (``physics_hz=240``, ``solver_iterations=50``,
   ``cull_unseen=false``: one floor body, drawn in both frames);
 - ``after``: the defaults;
+- ``physics60``: the defaults with physics at 60 Hz (a candidate, docs/performance.md);
 - ``base``: the whole code base at git revision ``--base`` (default: the start of session 3,
   before the head-first overlap, the undrawn collision floor, the faster IK and the ordered
   command/ack handling), exported with ``git archive`` to a temporary directory and run there
@@ -41,6 +42,7 @@ VARIANTS: dict[str, list[str]] = {
     "before": ["physics_hz=240", "solver_iterations=50", "cull_unseen=false"],
     "after": [],
     "base": [],  # another revision's code (run_base)
+    "physics60": ["physics_hz=60"],  # a candidate: half the physics steps (not the default)
 }
 BASE_REV = "c681f09"  # main at the start of session 3
 ROW = re.compile(r"^(CPU ms/tick \S+|real-time factor, with start-up|real-time factor, after tick 0|"
