@@ -82,7 +82,10 @@ class Motivation:
         self.novelty = Novelty(cfg.novelty, cfg.seed)
         self.effectance = Effectance(cfg.effectance)
         self.effectance.adopt(graph_data.goals)
-        self.learner = Learner(cfg.learning, {n: d.kind for n, d in spec.drives.items()})
+        self.learner = Learner(
+            cfg.learning, {n: d.kind for n, d in spec.drives.items()},
+            {n: getattr(d.regulation, "satisfied", None) or "" for n, d in spec.drives.items()},
+        )
         self.learner.adopt(graph_data.goals)
         self.reset()
 

@@ -26,7 +26,10 @@ once, so it counts from the next step, and written to LTM, so it survives a rest
    becomes a new goal (origin ``discovered``) linked drive -> goal: each scalar of
    ``goal_vars`` that changed gives ``name > m`` (it rose) or ``name < m`` (it fell), with m
    the midpoint of its old and new value. A goal with the same predicate is reused (its edge
-   gets one more piece of evidence).
+   gets one more piece of evidence). A predicate equal to the drive's own ``satisfied``
+   expression (the human drive's ``thumbs_up > 0.5``) restates the need and is not learned:
+   such a goal, with no policy to reach it and first in ties as a learned goal, had the
+   robot explore through a whole collector visit.
 """
 
 from __future__ import annotations
@@ -87,9 +90,13 @@ class Learned:
 
 
 class Learner:
-    def __init__(self, cfg: LearningConfig, drive_kinds: Mapping[str, str]) -> None:
+    def __init__(self, cfg: LearningConfig, drive_kinds: Mapping[str, str],
+                 satisfied: Mapping[str, str] | None = None) -> None:
         self.cfg = cfg
         self.drive_kinds = dict(drive_kinds)
+        # each drive's own "need met" expression: a discovered goal equal to it restates the
+        # need (the verifier's thumbs-up is what reduces the human drive) and teaches nothing
+        self.satisfied = {d: " ".join(e.split()) for d, e in (satisfied or {}).items() if e}
         self.recent: deque[tuple[int, str]] = deque()  # (tick, goal) achievements, oldest first
         self.next_id = 1
         self._ids: list[str] | None = None
@@ -285,6 +292,8 @@ class Learner:
             if not parts:
                 continue
             predicate = " and ".join(parts)
+            if self.satisfied.get(d) == predicate:
+                continue  # the drive's own satisfaction condition, not a way to reach it
             existing = next(
                 (n.goal for n in graph.goals.values() if n.goal.predicate == predicate), None
             )

@@ -9,7 +9,9 @@ Policy choice for the selected goal (``MotivationState.selected_goal``):
    success rate (Laplace (s+1)/(s+f+2)) among those that reached it at least once and
    did not just fail (a policy that failed waits ``retry_after`` ticks);
 5. else the goal's ``target`` hint ``policy`` (designer given);
-6. else exploration for novelty (the goals of the novelty drive end here too).
+6. else exploration for novelty (the goals of the novelty drive end here too); when it
+   stands in for policies that just failed, it ends once they may be retried
+   (``retry_after``), so a goal is not explored for as long as it stays selected.
 
 Objects and places of a policy: ``Policy.params`` overlaid with the goal's ``target``
 hints (``object``, ``place``, ``to``, ``human``). A hint ``<key>_when_<scalar>`` replaces
@@ -121,6 +123,7 @@ class Running:
     atomic_waited: int = 0
     then: str | None = None  # goal to switch to after a set_down
     sub_policy: str = ""  # exploration: the random policy being tried
+    retry_at: int = -1  # exploration standing in for policies that just failed: try them again then
 
 
 @dataclass
@@ -329,7 +332,12 @@ class Executive:
             return Running(goal_id, lr.policy_id, "utility_model", None, ctx, obs.tick), None
         chosen = self._choose_policy(goal_id, goal, obs)
         if chosen is None:
-            return Running(goal_id, "explore", "explore", None, ctx, obs.tick), None
+            run = Running(goal_id, "explore", "explore", None, ctx, obs.tick)
+            waits = [t + self.cfg.retry_after for (g, _), t in self.failed_at.items()
+                     if g == goal_id and t + self.cfg.retry_after > obs.tick]
+            if waits:  # the goal's policies failed just now: explore until one may be retried
+                run.retry_at = min(waits)
+            return run, None
         pid, skill, params = chosen
         if skill in SKILLS:
             skill, params = self._bind(skill, params, obs)
@@ -488,6 +496,11 @@ class Executive:
                 self._sync_learner(cur)
                 cur = self.current = None
         if cur is not None and cur.then is not None and cur.skill is not None and cur.skill.finished:
+            cur = self.current = None
+        if (cur is not None and cur.kind == "explore" and 0 <= cur.retry_at <= obs.tick
+                and cur.skill is None and not obs.holding):
+            # exploring in place of policies that failed: their wait is over, try them again
+            statuses.append(self._status(obs, cur, None, "aborted", "retrying the goal's policies"))
             cur = self.current = None
 
         # --- start ---

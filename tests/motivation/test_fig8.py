@@ -145,6 +145,20 @@ def test_a_drive_reduced_during_exploration_creates_a_goal_for_it():
     assert s.selected_goal == gid and s.selected_drive == "energy"
 
 
+def test_a_thumbs_up_is_not_learned_as_a_goal_of_the_human_drive():
+    """The drive's own satisfaction (thumbs_up > 0.5 for the human drive) restates the need:
+    a thumbs-up arriving while the robot was busy elsewhere creates no goal."""
+    data = fig8_data()
+    data.edges = [e for e in data.edges if e.src == "novelty"]
+    data.goals = [g for g in data.goals if g.id == "G1"]
+    r = Runner(motivation(data))
+    r.steps(3)
+    r.steps(3, human_present=1.0, verifier_present=1.0)
+    res = r.step(thumbs_up=1.0)
+    assert any(e.kind == "drive_reduced" and e.drive == "human" for e in res.events)
+    assert not [e for e in res.events if e.kind == "goal_learned"]
+
+
 def test_coefficient_override_changes_the_order():
     m = motivation(coefficients={"task": 0.99})
     r = Runner(m)
