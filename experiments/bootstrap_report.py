@@ -29,29 +29,38 @@ def classify_skill(predicate: str) -> str:
     return "other"
 
 
-def push_shape_ok(value: Any) -> dict[str, Any]:
+def _grid(extent: tuple[float, float] | None) -> tuple[np.ndarray, np.ndarray]:
+    """Distance and speed grids over the region the robot experienced (``extent``: the 95th
+    percentiles of its samples' distance and speed, at least 0.1 m and 0.1 m/s, at most 0.3):
+    outside it the model was never fitted and its values are extrapolation."""
+    dm, vm = extent if extent is not None else (0.3, 0.3)
+    return (np.linspace(0.0, float(np.clip(dm, 0.1, 0.3)), 31),
+            np.linspace(0.0, float(np.clip(vm, 0.1, 0.3)), 31))
+
+
+def push_shape_ok(value: Any, extent: tuple[float, float] | None = None) -> dict[str, Any]:
     """Highest utility at distance ~0 with speed above a threshold."""
-    d = np.linspace(0.0, 0.3, 31)
-    v = np.linspace(0.0, 0.3, 31)
+    d, v = _grid(extent)
     dd, vv = np.meshgrid(d, v)
     z = value(dd.ravel(), vv.ravel()).reshape(dd.shape)
     i, j = np.unravel_index(np.argmax(z), z.shape)
     near, far = z[:, :4].mean(), z[:, -4:].mean()
     slow, fast = z[:3, :4].mean(), z[-10:, :4].mean()
     return {"ok": bool(d[j] <= 0.05 and v[i] > 0.0 and near > far and fast > slow),
+            "grid_max": [float(d[-1]), float(v[-1])],
             "argmax_distance": float(d[j]), "argmax_speed": float(v[i]),
             "near_minus_far": float(near - far), "fast_minus_slow_at_contact": float(fast - slow)}
 
 
-def grasp_shape_ok(value: Any) -> dict[str, Any]:
+def grasp_shape_ok(value: Any, extent: tuple[float, float] | None = None) -> dict[str, Any]:
     """Utility higher the closer and the slower."""
-    d = np.linspace(0.0, 0.3, 31)
-    v = np.linspace(0.0, 0.3, 31)
+    d, v = _grid(extent)
     dd, vv = np.meshgrid(d, v)
     z = value(dd.ravel(), vv.ravel()).reshape(dd.shape)
     by_distance = np.diff(z.mean(axis=0))
     by_speed = np.diff(z.mean(axis=1))
     return {"ok": bool((by_distance <= 1e-6).mean() > 0.8 and (by_speed <= 1e-6).mean() > 0.8),
+            "grid_max": [float(d[-1]), float(v[-1])],
             "decreasing_in_distance": float((by_distance <= 1e-6).mean()),
             "decreasing_in_speed": float((by_speed <= 1e-6).mean())}
 
@@ -117,7 +126,9 @@ def bootstrap_summary(data: dict[str, Any], run_dir: Path) -> dict[str, Any]:
     for entry in models:
         um = UtilityModel.from_model(entry["model"])
         skill = entry["skill"]
-        check = push_shape_ok(um.value) if skill == "push" else grasp_shape_ok(um.value)
+        st = entry["model"].stats
+        extent = (st["distance_p95"], st["gripper_speed_p95"]) if "gripper_speed_p95" in st else None
+        check = push_shape_ok(um.value, extent) if skill == "push" else grasp_shape_ok(um.value, extent)
         skills.setdefault(skill, []).append({
             "model": entry["model"].id, "goal": entry["goal"], "predicate": entry["predicate"],
             "retired": entry["retired"], "mastered": entry["mastered"],

@@ -2,7 +2,9 @@
 # effectance, equally weighted), on the 4.2 scene. Starts from the bootstrap LTM seed.
 name: bootstrap
 description: "Fig. 7: push and grasp learned from novelty and effectance"
-steps: 400  # the step budget; the run ends earlier once push and grasp are learned
+# the step budget; the run ends earlier once push and grasp are learned (600: the first
+# chance effect may come only after ~100 steps of exploration, and two skills follow)
+steps: 600
 seed: 1
 wall_timeout: 2400
 record: true
@@ -16,9 +18,14 @@ stack:
       set: ["scenario=bootstrap", "seed={seed}"]
     - service: perception
     - service: motivation
-      # retirement: 5 reaches within 50 steps while the world model predicted, on average,
-      # more than half of each reach's effect (normalized error < 0.5; services/motivation/effectance.py)
+      # retirement: 5 reaches within 80 steps while the world model predicted, on average,
+      # more than half of each reach's effect (normalized error < 0.5; services/motivation/effectance.py).
+      # 80, not 50: two virtual goals share the effectance drive and take turns, so a goal is
+      # practised about half of the time (measured: a push goal reached 15 times in 250 steps)
       set: ["drives=experiments/bootstrap/drives.yaml", "graph_file=experiments/bootstrap/ltm.yaml", "seed={seed}",
-            "effectance.retire_error=0.5", "effectance.retire_reaches=5", "effectance.retire_window=50",
-            "effectance.abandon_after=80"]  # a goal not reached for 80 steps is dropped (not mastered)
+            "effectance.retire_error=0.5", "effectance.retire_reaches=5", "effectance.retire_window=80",
+            "effectance.abandon_after=80",  # a goal not reached for 80 steps is dropped (not mastered)
+            # a dropped goal's effect, when it happens again unpredicted 20 steps later or more,
+            # is a new goal (its object may be back in reach; a mastered one waits 100 steps)
+            "effectance.recreate_abandoned_after=20"]
     - service: policies

@@ -107,6 +107,10 @@ class EffectanceConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True)
     interest_rate: float = 0.3
     # a retired goal's point does not become a virtual goal again for this many steps
     recreate_after: int = 100
+    # the same for a goal dropped without being mastered (-1: as recreate_after): an effect
+    # the robot could not reproduce there (its object out of reach) is worth a new try once
+    # it happens again unpredicted
+    recreate_abandoned_after: int = -1
     interest_half_life: float = 150.0
     # a virtual goal not reached for this many steps (since it was made or last reached) is
     # dropped as not learnable now: retired in LTM with "[abandoned]" in its doc, not mastered
@@ -144,6 +148,7 @@ class Effectance:
                     raise ValueError(f"effect {e.name}: empty region part")
         self.active: dict[str, VirtualGoalState] = {}
         self.retired_at: dict[str, int] = {}  # predicate -> tick it was retired
+        self.abandoned: set[str] = set()  # predicates whose last goal was dropped, not mastered
         self.next_id = 1
 
     # --- prediction error ----------------------------------------------------------------
@@ -228,8 +233,11 @@ class Effectance:
                 continue
             predicate = " and ".join(f"({p})" for p in parts)
             t_ret = self.retired_at.get(predicate)
-            if t_ret is not None and tick - t_ret < self.cfg.recreate_after:
-                continue  # mastered a moment ago: not interesting again yet
+            wait = self.cfg.recreate_after
+            if predicate in self.abandoned and self.cfg.recreate_abandoned_after >= 0:
+                wait = self.cfg.recreate_abandoned_after
+            if t_ret is not None and tick - t_ret < wait:
+                continue  # retired a moment ago: not interesting again yet
             try:
                 if not compile_expr(predicate).truth(env, prev):
                     continue  # the region must contain the point where the effect happened
@@ -283,11 +291,13 @@ class Effectance:
                 if sum(recent) / n < self.cfg.retire_error:
                     out.append(msgspec.structs.replace(st.goal, retired=True))
                     self.retired_at[st.goal.predicate] = tick
+                    self.abandoned.discard(st.goal.predicate)
                     del self.active[gid]
                     continue
             if self.cfg.abandon_after > 0 and tick - st.progress > self.cfg.abandon_after:
                 out.append(msgspec.structs.replace(st.goal, retired=True, doc=f"{st.goal.doc} {ABANDONED}"))
                 self.retired_at[st.goal.predicate] = tick
+                self.abandoned.add(st.goal.predicate)
                 del self.active[gid]
         return out
 

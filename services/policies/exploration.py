@@ -2,7 +2,10 @@
 novel one executed.
 
 A candidate is a gripper target over the table (random, within ``max_step`` of the tool,
-low over the table more often than high, so that objects get touched by chance). Its
+low over the table more often than high, so that objects get touched by chance); a
+fraction (``object_fraction``) are aimed at perceived objects: over one, or, once the tool
+is over it, straight down between the open fingers (where the close-gripper reflex may
+catch it). Low moves are straight (fine) steps, as the skills make them. Its
 predicted next state is kinematic: the tool at the target, the gripper speed of that
 motion, and the percept variables that follow from it (distance and bearing to the
 object in focus). Candidates are scored by the ``motivation/novelty`` queryable (the
@@ -28,6 +31,7 @@ import numpy as np
 
 from motive.messages import PerceivedObject
 from services.policies.kinematics import ArmKinematics, IKError
+from services.policies.skills.base import Skill, SkillConfig
 from services.policies.types import Action, Observation, StepResult
 
 log = logging.getLogger("policies.exploration")
@@ -40,12 +44,17 @@ NoveltyFn = Callable[[list[str], list[list[float]]], "list[float] | None"]
 class ExploreConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     candidates: int = 25  # N
     variables: list[str] = msgspec.field(
-        default_factory=lambda: ["focus_distance", "focus_angle", "gripper_speed"]
+        default_factory=lambda: ["focus_distance", "focus_angle", "gripper_speed", "object_between_pads"]
     )  # predicted percept variables sent to motivation/novelty
     x_range: list[float] = msgspec.field(default_factory=lambda: [0.50, 0.85])  # m, base frame
     y_range: list[float] = msgspec.field(default_factory=lambda: [-0.55, 0.12])
     z_above_table: list[float] = msgspec.field(default_factory=lambda: [0.015, 0.16])
     low_fraction: float = 0.6  # fraction of candidates in the lowest quarter of z_above_table
+    # fraction of candidates aimed at a perceived object: over it (1.5-6 cm above its top),
+    # or, once the tool is over it, straight down between the open fingers; novelty decides
+    # whether one of them is taken (states at an object are rare, so novel, until visited)
+    object_fraction: float = 0.3
+    fine_below: float = 0.08  # m above the table: lower moves are straight (fine) steps
     max_step: float = 0.25  # m from the current tool position
     table_z: float = -0.18  # m, used until the Percept shows the table height
     buffer: int = 20  # M of the local fallback buffer
@@ -74,19 +83,23 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
 
 
 def pushes_outward(obs: Observation, target: np.ndarray, centre: tuple[float, float],
-                   contact: float = 0.08, keep: float = 0.08) -> bool:
+                   contact: float = 0.08, keep: float = 0.08, clear: float = 0.03) -> bool:
     """The straight tool path to ``target`` comes near a perceived object (within ``contact``
     of its middle: the hand is wider than the fingers) without moving towards the workspace
     ``centre``, while the object is more than ``keep`` from it: a push could take the object
-    out of reach (or out of the ceiling camera's view)."""
+    out of reach (or out of the ceiling camera's view). A path that stays more than ``clear``
+    above the object's top does not touch it."""
     path = target - obs.tool
     n = float(np.linalg.norm(path[:2]))
     if n < 1e-3:
         return False
     c = np.array(centre, dtype=float)
+    low = min(float(obs.tool[2]), float(target[2]))
     for o in obs.objects():
         if o.size[2] <= 0.005:  # flat areas are not pushed
             continue
+        if low > float(o.position[2]) + clear:
+            continue  # the whole path passes well above its top
         mid = object_middle(o)
         inward = c - mid[:2]
         r = float(np.linalg.norm(inward))
@@ -118,9 +131,11 @@ def local_novelty(buffer: list[np.ndarray], cands: np.ndarray, n: float) -> np.n
 class Explorer:
     """One exploration action per tick, chosen for novelty."""
 
-    def __init__(self, kin: ArmKinematics, cfg: ExploreConfig, novelty: NoveltyFn | None = None) -> None:
+    def __init__(self, kin: ArmKinematics, cfg: ExploreConfig, novelty: NoveltyFn | None = None,
+                 skills: SkillConfig | None = None) -> None:
         self.kin = kin
         self.cfg = cfg
+        self.mover = Skill(kin, skills or SkillConfig(), {})  # the skills' motions
         self.novelty = novelty
         self.rng = random.Random(cfg.seed)
         self.buffer: deque[np.ndarray] = deque(maxlen=cfg.buffer)
@@ -146,7 +161,27 @@ class Explorer:
             else:
                 z = tz + self.rng.uniform(lo, hi)
             out.append(np.array([x, y, z]))
+        objs = [o for o in obs.objects() if o.size[2] > 0.005]
+        for i in range(int(round(c.object_fraction * c.candidates)) if objs else 0):
+            out[i] = self._at_object(obs, self.rng.choice(objs), tz)
         return out
+
+    def _at_object(self, obs: Observation, o: PerceivedObject, tz: float) -> np.ndarray:
+        """A candidate at a perceived object: over it, or down onto it once over it."""
+        mid = object_middle(o)
+        top = mid[2] + 0.5 * o.size[2]
+        over = float(np.linalg.norm(obs.tool[:2] - mid[:2])) < 0.015 and float(obs.tool[2]) > mid[2]
+        if over and self.rng.random() < 0.6:
+            z = self.rng.uniform(max(mid[2], tz + 0.012), max(mid[2], tz + 0.012, float(obs.tool[2]) - 0.01))
+            return np.array([mid[0], mid[1], z])
+        t = np.array([mid[0] + self.rng.gauss(0.0, 0.01), mid[1] + self.rng.gauss(0.0, 0.01),
+                      top + self.rng.uniform(0.015, 0.06)])
+        step = t - obs.tool
+        n = float(np.linalg.norm(step))
+        if n > self.cfg.max_step:
+            t = obs.tool + step / n * self.cfg.max_step
+            t[2] = max(t[2], top + 0.015)  # not low and sideways into it
+        return t
 
     def predict(self, obs: Observation, target: np.ndarray, period: float = 1.0) -> dict[str, float]:
         """Kinematic prediction of the percept variables after moving the tool to ``target``."""
@@ -157,8 +192,26 @@ class Explorer:
             pred["focus_distance"] = float(np.linalg.norm(d))
             pred["focus_angle"] = float(math.atan2(d[1], d[0]))
         pred["gripper_speed"] = float(np.linalg.norm(target - obs.tool)) / period
+        if "object_between_pads" in pred:
+            pred["object_between_pads"] = float(self.between_pads_at(obs, target))
         pred["tool_x"], pred["tool_y"], pred["tool_z"] = (float(v) for v in target)
         return pred
+
+    @staticmethod
+    def between_pads_at(obs: Observation, target: np.ndarray) -> bool:
+        """Kinematic prediction of the range sensor: with open fingers, the tool at ``target``
+        has an object between its pads if the target lies inside the object's footprint (its
+        middle within a third of its width) and below its top; a closed gripper has none."""
+        if not obs.gripper_open:
+            return False
+        for o in obs.objects():
+            if o.size[2] <= 0.005:
+                continue
+            mid = object_middle(o)
+            if (float(np.linalg.norm(target[:2] - mid[:2])) < max(o.size[0], o.size[1]) / 3
+                    and mid[2] - 0.5 * o.size[2] < target[2] < mid[2] + 0.5 * o.size[2]):
+                return True
+        return False
 
     def score(self, obs: Observation, preds: list[dict[str, float]]) -> tuple[np.ndarray, str]:
         names = list(self.cfg.variables)
@@ -185,11 +238,14 @@ class Explorer:
         swung, tz = False, self.table_z(obs)
         for k in order[: self.cfg.max_ik]:  # bounded: a failing IK costs tens of ms
             t = cands[int(k)]
+            # low moves are straight (fine) steps: a position-mode move bends by centimetres,
+            # and sweeps what it passes in directions the check above did not see
+            fine = min(float(obs.tool[2]), float(t[2])) < tz + self.cfg.fine_below
             try:
-                res = self.kin.ik(t, 0.0, seed=obs.q)
+                act = self.mover.move(obs, t, speed=self.cfg.speed, fine=fine)
             except IKError:
                 continue
-            if swings(obs, res.q, t, tz):
+            if swings(obs, act.arm, t, tz):
                 swung = True
                 continue  # another arm posture, near the table: the swing would sweep it
             p = preds[int(k)]
@@ -198,7 +254,6 @@ class Explorer:
             self.trajectory.append({"tick": obs.tick, "tool": obs.tool.tolist(), "target": t.tolist(),
                                     "novelty": float(nov[int(k)]), "source": source,
                                     "predicted": {n: p.get(n, 0.0) for n in self.cfg.variables}})
-            act = Action(arm=res.q, speed=self.cfg.speed, tool_target=t)
             return StepResult(act, "explore", "running", f"novelty {nov[int(k)]:.2f} ({source})")
         if swung:  # up to the ready pose, from where the posture can change safely
             return StepResult(Action(arm=self.kin.ready.copy(), speed=self.cfg.speed,

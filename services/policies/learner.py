@@ -2,18 +2,29 @@
 
 Each tick: the sample (distance to the goal's object, gripper speed) is added to the
 model's trace, closed as reached when the motivation service reports the goal achieved
-(or, without motivation, when the world model was surprised by the goal's object);
-a few SGD steps; then N candidate tool targets around the object and around the tool
-are predicted kinematically (next distance, next speed) and the one of highest expected
-utility is executed, with an exploration rate that falls as the goal is reached more
-often. For a push the fingers are closed; otherwise they stay open and the executive's
-close-gripper reflex does the grasping. Push candidates lie on lines through the object
-towards the middle of the workspace; other candidates include points over the object and,
-once the tool is over it, down between the open fingers (grasping from above). Paths that
+(or, without motivation, when the world model was surprised by the goal's object); no
+sample while the gripper holds what it caught (the effect goes on, nothing is reached);
+a few SGD steps; then N candidate tool targets are predicted kinematically (next
+distance, next speed) and the one of highest expected utility is executed, with an
+exploration rate that falls as the goal is reached more often. The candidates are
+parametrised so that following the model's gradient ("closer", and for a grasp "slower")
+leads to the effect:
+
+* a push is made with closed fingers; its candidates lie on lines through the object
+  towards the middle of the workspace, low over the table (behind it, at it, beyond it),
+  or over the start of such a line (behind it, above its top: from the middle's side the
+  way there is over the object, not through it);
+* for anything else the fingers stay open and the executive's close-gripper reflex does the
+  grasping; the candidates approach from above: points over the object, and, once the tool
+  is over it, straight down between the fingers; a target near the object but off its
+  middle is kept above its top (a low sideways move would knock it over).
+
+Moves near the objects are the skills' straight (fine) steps (``Skill.move``). Paths that
 could push an object other than towards the middle are not used, so objects stay in
-reach (and in view) while a skill is practised. If the goal's object is not perceived
-(the arm may hide it from the ceiling camera) or no candidate is reachable, the arm goes
-back to the ready pose, which uncovers the table.
+reach (and in view) while a skill is practised. While the arm is over the object the
+last fix of its position from farther away is used (the arm hides part of its blob). If
+the goal's object is not perceived (the arm may hide it from the ceiling camera) or no
+candidate is reachable, the arm goes back to the ready pose, which uncovers the table.
 """
 
 from __future__ import annotations
@@ -27,6 +38,7 @@ from motive.messages import WorldModelError
 from motive.messages.ltm import Policy
 from services.policies.exploration import object_middle, pushes_outward, swings
 from services.policies.kinematics import ArmKinematics, IKError
+from services.policies.skills.base import Skill
 from services.policies.types import Action, Observation, StepResult
 from services.policies.utility import UtilityModel
 
@@ -55,6 +67,8 @@ class UtilityLearner:
         ex = cfg.explore
         self.centre = np.array(ex.centre())
         self.ranges = ([ex.x_range[0] - 0.1, ex.x_range[1] + 0.1], [ex.y_range[0] - 0.1, ex.y_range[1] + 0.1])
+        self.mover = Skill(kin, cfg.skills, {})  # the skills' motions (fine straight steps near objects)
+        self._fix: tuple[np.ndarray, list[float], str] | None = None
 
     def _object(self, obs: Observation):
         if self.cls:
@@ -81,7 +95,7 @@ class UtilityLearner:
     def watch(self, obs: Observation, achieved: bool) -> None:
         """A sample of a tick in which another policy ran (off-policy, the robot's own)."""
         f = self.features(obs)
-        if f is None:
+        if f is None or (obs.holding and not achieved):
             return
         self.um.observe(f[0], f[1], achieved)
         if self.um.samples:
@@ -92,50 +106,26 @@ class UtilityLearner:
         self.last_tick = obs.tick
         o = self._object(obs)
         if o is None:
+            self._fix = None
             return StepResult(self._uncover(obs), "search", "running",
                               f"object {self.cls or 'in focus'} not perceived")
-        mid = object_middle(o)
-        d = self.distance(obs, o)
+        mid, size = self._fixed(obs, o)
+        d = float(np.linalg.norm(mid - obs.tool))
         reached = achieved
         if obs.motivation is None and wm is not None and wm.error > 0.5:
             reached = True
-        self.um.observe(d, obs.tool_speed, reached)
+        if reached or not obs.holding:  # holding what it caught: the goal's effect goes on, no sample
+            self.um.observe(d, obs.tool_speed, reached)
         self.um.train(steps=10)
-        # candidates: around the object (at its mid height and above it) and around the tool
-        cands = []
-        table = mid[2] - 0.5 * o.size[2]
-        inward = self.centre - mid[:2]
-        th0 = float(np.arctan2(inward[1], inward[0])) if np.linalg.norm(inward) > 0.05 else None
-        for _ in range(self.n_candidates):
-            r = self.rng.random()
-            if self.effect == "push" and r < 0.6:
-                # along a line through the object, low over the table: behind it, at it, beyond it
-                # (the line points to the middle of the workspace, within +-0.8 rad)
-                th = self.rng.uniform(-np.pi, np.pi) if th0 is None else th0 + self.rng.uniform(-0.8, 0.8)
-                u = np.array([np.cos(th), np.sin(th), 0.0])
-                t = mid + u * self.rng.uniform(-0.10, 0.06)
-                t[2] = table + self.rng.uniform(0.008, 0.02)
-            elif r < 0.3:
-                # onto the object from above: over it while the tool is off to the side, down
-                # between the open fingers once the tool is over it
-                over = float(np.linalg.norm(obs.tool[:2] - mid[:2])) < 0.025
-                t = mid + np.array([self.rng.gauss(0.0, 0.01), self.rng.gauss(0.0, 0.01),
-                                    self.rng.uniform(0.0, 0.03) if over else self.rng.uniform(0.03, 0.08)])
-            elif r < 0.6:
-                t = mid + np.array([self.rng.uniform(-0.06, 0.06), self.rng.uniform(-0.06, 0.06),
-                                    self.rng.uniform(0.0, 0.08)])
-            else:
-                t = obs.tool + np.array([self.rng.uniform(-1, 1) for _ in range(3)]) * self.max_step
-            step = t - obs.tool
-            n = float(np.linalg.norm(step))
-            if n > self.max_step:
-                t = obs.tool + step / n * self.max_step
-            cands.append(self._bounded(t, table))
-        # the gradient step: move so that distance and speed change along +dU
-        g = self.um.gradient(d, obs.tool_speed)
-        toward = (mid - obs.tool) / max(1e-6, float(np.linalg.norm(mid - obs.tool)))
-        mag = float(np.clip(-g[0] * 0.1 + g[1] * 0.05, -self.max_step, self.max_step))
-        cands.append(self._bounded(obs.tool + toward * max(0.03, abs(mag)) * (1 if mag >= 0 else -1), table))
+        table = mid[2] - 0.5 * size[2]
+        top = mid[2] + 0.5 * size[2]
+        if (self.effect == "push" and not obs.holding and not obs.between_pads and obs.gripper is not None
+                and obs.gripper.opening > 0.1):
+            # a push is made with closed fingers: wait until they are (closing fingers that
+            # meet the object grasp it)
+            return StepResult(Action(arm=obs.q.copy(), speed=0.5, gripper="close", tool_target=obs.tool.copy()),
+                              "learn", "running", "closing the fingers for a push")
+        cands = self._candidates(obs, mid, size, table, top, d)
         preds = [(float(np.linalg.norm(mid - t)), float(np.linalg.norm(t - obs.tool))) for t in cands]
         explore = max(0.05, 0.5 / (1 + self.um.reached))
         order = [self.um.choose(preds, explore)]
@@ -143,18 +133,102 @@ class UtilityLearner:
                                                             np.array([p[1] for p in preds])))]
         order = [k for k in dict.fromkeys(order) if not pushes_outward(obs, cands[k], tuple(self.centre))]
         for k in order[: self.max_ik]:  # bounded: a failing IK costs tens of ms
+            t = cands[k]
+            # near the objects a straight (fine) step, as the skills make it: a position-mode
+            # move bends by centimetres and sweeps what it passes
+            fine = min(float(obs.tool[2]), float(t[2])) < top + 0.05
             try:
-                res = self.kin.ik(cands[k], 0.0, seed=obs.q)
+                act = self.mover.move(obs, t, gripper=self._fingers(obs), speed=0.5, fine=fine)
             except IKError:
                 continue
-            if swings(obs, res.q, cands[k], table):
+            if swings(obs, act.arm, t, table):
                 continue  # another arm posture near the table: the swing would sweep it
             self.last_u = float(self.um.value(*preds[k])[0])
-            act = Action(arm=res.q, speed=0.5, tool_target=cands[k],
-                         gripper=self._fingers(obs))
             return StepResult(act, "learn", "running",
                               f"U={self.last_u:.2f} samples={len(self.um.samples)} reached={self.um.reached}")
         return StepResult(self._uncover(obs), "learn", "running", "no reachable candidate")
+
+    def _fixed(self, obs: Observation, o) -> tuple[np.ndarray, list[float]]:
+        """The object's middle and size; while the arm is over it (it hides part of the blob
+        from the ceiling camera and its centroid moves) the last fix from farther away is kept,
+        unless the object was seen to move more than that noise (a push)."""
+        mid = object_middle(o)
+        near = float(np.linalg.norm(obs.tool[:2] - mid[:2])) < self.cfg.skills.occlusion_radius
+        if (self._fix is not None and near and self._fix[2] == o.cls
+                and float(np.linalg.norm(self._fix[0][:2] - mid[:2])) < 0.04):
+            return self._fix[0], self._fix[1]
+        self._fix = (mid, list(o.size), o.cls)
+        return mid, list(o.size)
+
+    def _candidates(self, obs: Observation, mid: np.ndarray, size: list[float], table: float,
+                    top: float, d: float) -> list[np.ndarray]:
+        """N candidate tool targets (module docstring) and the step along the model's gradient."""
+        cands = []
+        inward = self.centre - mid[:2]
+        th0 = float(np.arctan2(inward[1], inward[0])) if np.linalg.norm(inward) > 0.05 else None
+        xy_off = float(np.linalg.norm(obs.tool[:2] - mid[:2]))
+        # over the object, between the open fingers' reach: the way down is straight
+        over = xy_off < 0.015 and float(obs.tool[2]) > mid[2] - 0.005
+        grasp_z = max(mid[2], table + self.cfg.skills.min_tool_z_above_table)
+        push = self.effect == "push"
+        for _ in range(self.n_candidates):
+            r = self.rng.random()
+            if push and r < 0.6:
+                # along a line through the object, low over the table: behind it, at it, beyond it
+                # (the line points to the middle of the workspace, within +-0.8 rad)
+                th = self.rng.uniform(-np.pi, np.pi) if th0 is None else th0 + self.rng.uniform(-0.8, 0.8)
+                u = np.array([np.cos(th), np.sin(th), 0.0])
+                t = mid + u * self.rng.uniform(-0.10, 0.06)
+                t[2] = table + self.rng.uniform(0.008, 0.02)
+            elif push and r < 0.75:
+                # over the start of such a line (behind the object, 3-7 cm above its top): from
+                # the middle's side of the object the way there is over it, not through it
+                th = self.rng.uniform(-np.pi, np.pi) if th0 is None else th0 + self.rng.uniform(-0.5, 0.5)
+                t = mid - np.array([np.cos(th), np.sin(th), 0.0]) * self.rng.uniform(0.04, 0.10)
+                t[2] = top + self.rng.uniform(0.03, 0.07)
+            elif push and r < 0.85:
+                t = mid + np.array([self.rng.uniform(-0.08, 0.08), self.rng.uniform(-0.08, 0.08),
+                                    self.rng.uniform(0.0, 0.08)])
+            elif not push and r < 0.4:
+                # the approach from above: a point over the object, 1.5-8 cm above its top
+                s = self.rng.uniform(0.0, 0.04)
+                t = np.array([mid[0] + self.rng.gauss(0.0, s), mid[1] + self.rng.gauss(0.0, s),
+                              top + self.rng.uniform(0.015, 0.08)])
+            elif not push and r < 0.75 and over:
+                # straight down between the open fingers, around the object's middle
+                t = np.array([mid[0] + self.rng.gauss(0.0, 0.003), mid[1] + self.rng.gauss(0.0, 0.003),
+                              self.rng.uniform(grasp_z, max(grasp_z, float(obs.tool[2]) - 0.01))])
+            else:
+                t = obs.tool + np.array([self.rng.uniform(-1, 1) for _ in range(3)]) * self.max_step
+            step = t - obs.tool
+            n = float(np.linalg.norm(step))
+            if n > self.max_step:
+                t = obs.tool + step / n * self.max_step
+            if not push and not (over and r < 0.75):
+                t = self._from_above(t, mid, top)
+            elif push and r >= 0.6:  # not down onto its top with the fingers closed
+                t = self._from_above(t, mid, top, radius=0.5 * max(size[0], size[1]) + 0.025, margin=0.02)
+            cands.append(self._bounded(t, table))
+        # the gradient step: move so that distance and speed change along +dU (towards the
+        # object, or away from it); for a grasp towards the point over it until over it
+        g = self.um.gradient(d, obs.tool_speed)
+        aim = mid if (push or over) else np.array([mid[0], mid[1], max(float(obs.tool[2]), top + 0.015)])
+        toward = (aim - obs.tool) / max(1e-6, float(np.linalg.norm(aim - obs.tool)))
+        mag = float(np.clip(-g[0] * 0.1 + g[1] * 0.05, -self.max_step, self.max_step))
+        t = obs.tool + toward * max(0.03, abs(mag)) * (1 if mag >= 0 else -1)
+        cands.append(self._bounded(t if push or over else self._from_above(t, mid, top), table))
+        return cands
+
+    @staticmethod
+    def _from_above(t: np.ndarray, mid: np.ndarray, top: float, radius: float = 0.05,
+                    margin: float = 0.015) -> np.ndarray:
+        """A target near the object (within ``radius``) but off its middle is kept ``margin``
+        above the object's top: a grasp comes from above (a low sideways move would knock
+        it over), and a push does not come down on it."""
+        if float(np.linalg.norm(t[:2] - mid[:2])) < radius and t[2] < top + margin:
+            t = t.copy()
+            t[2] = top + margin
+        return t
 
     def _bounded(self, t: np.ndarray, table: float) -> np.ndarray:
         """Inside the workspace (the explorer's ranges and 0.1 m around them: an object may

@@ -45,12 +45,13 @@ class UtilityModel:
     """One expected-utility model (one goal) with its samples and training curve."""
 
     def __init__(self, model_id: str, goal: str = "", seed: int = 0, lr: float = 0.3,
-                 gamma: float = 0.7, max_trace: int = 12, buffer: int = 2000) -> None:
+                 gamma: float = 0.7, max_trace: int = 12, buffer: int = 2000, balanced: bool = True) -> None:
         torch.manual_seed(seed)
         self.id, self.goal = model_id, goal
         self.net = UtilityNet()
         self.opt = torch.optim.SGD(self.net.parameters(), lr=lr)
         self.gamma, self.max_trace = gamma, max_trace
+        self.balanced = balanced
         self.trace: list[np.ndarray] = []
         self.samples: deque[tuple[np.ndarray, float]] = deque(maxlen=buffer)
         self.curve: list[float] = []
@@ -89,9 +90,17 @@ class UtilityModel:
         if not self.samples:
             return float("nan")
         data = list(self.samples)
+        # half of each minibatch from the samples of traces that reached the goal (when there
+        # are any): reaches are rare among the steps and would otherwise be averaged away
+        pos = [s for s in data if s[1] > 0.0] if self.balanced else []
         total = 0.0
         for _ in range(steps):
-            b = [data[self._rng.randrange(len(data))] for _ in range(min(batch, len(data)))]
+            n = min(batch, len(data))
+            if pos:
+                b = ([data[self._rng.randrange(len(data))] for _ in range(n - n // 2)]
+                     + [pos[self._rng.randrange(len(pos))] for _ in range(n // 2)])
+            else:
+                b = [data[self._rng.randrange(len(data))] for _ in range(n)]
             x = torch.tensor(np.array([s[0] for s in b]), dtype=torch.float32)
             y = torch.tensor([[s[1]] for s in b], dtype=torch.float32)
             self.opt.zero_grad()
@@ -127,6 +136,15 @@ class UtilityModel:
         u = self.value(np.array([p[0] for p in predicted]), np.array([p[1] for p in predicted]))
         return int(np.argmax(u))
 
+    def input_range(self, q: float = 95.0) -> dict[str, float]:
+        """The ``q``-th percentile of each input over the samples (physical units): the
+        region of (distance, speed) the robot has experienced, where the model was fitted."""
+        if not self.samples:
+            return {}
+        x = np.array([s[0] for s in self.samples]) * SCALE
+        p = np.percentile(x, q, axis=0)
+        return {f"{n}_p{int(q)}": float(v) for n, v in zip(INPUTS, p, strict=True)}
+
     # --- LTM ---------------------------------------------------------------------------
     def to_model(self, name: str = "", policy: str = "") -> Model:
         buf = io.BytesIO()
@@ -138,7 +156,7 @@ class UtilityModel:
                           "output": "sigmoid", "input_scale": SCALE.tolist(), "gamma": self.gamma,
                           "optimizer": "sgd", "lr": self.opt.param_groups[0]["lr"]},
             weights_format="torch_state_dict", weights=buf.getvalue(),
-            stats={"samples": float(len(self.samples)), "updates": float(self.updates),
+            stats={**self.input_range(), "samples": float(len(self.samples)), "updates": float(self.updates),
                    "reached": float(self.reached), "episodes": float(self.episodes),
                    "loss": float(self.curve[-1]) if self.curve else float("nan")},
             curve=[float(c) for c in self.curve[-500:]],

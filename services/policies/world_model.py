@@ -3,7 +3,11 @@ current ones and the action.
 
 State variables: the primary tool position (from our own FK), ``holding``,
 ``object_between_pads`` and the table position (x, y) of the nearest object of each
-tracked class. Action: the commanded tool displacement and the gripper command.
+tracked class. Action: the commanded tool displacement and the gripper command. A
+kinematic contact cue per object is an input too (:meth:`WorldModel.contact`: how much of
+the commanded path lies beyond the point where the tool would touch the object), so that
+what a push does becomes predictable from few samples; the cue is an input, not a
+prediction (before learning, a contact is still a surprise).
 The tool is predicted kinematically (it goes where it was commanded); every other
 variable is predicted as "unchanged + a learned delta" by a small torch MLP whose last
 layer starts at zero, so before any learning the model predicts that actions have no
@@ -51,7 +55,8 @@ class WorldModel:
         self.classes = classes
         self.variables = ["holding", "object_between_pads"] + [f"{c}_{a}" for c in classes for a in ("x", "y")]
         n = len(self.variables)
-        self.n_in = 3 + n + 4  # tool xyz, world variables, action (dx, dy, dz, close)
+        # tool xyz, world variables, action (dx, dy, dz, close), a contact cue per object
+        self.n_in = 3 + n + 4 + 2 * len(classes)
         self.net = nn.Sequential(nn.Linear(self.n_in + n, 32), nn.Tanh(), nn.Linear(32, 32), nn.Tanh(),
                                  nn.Linear(32, n))
         nn.init.zeros_(self.net[-1].weight)
@@ -68,6 +73,7 @@ class WorldModel:
         self.errors: deque[float] = deque(maxlen=200)
         self._rng = random.Random(seed)
         self._last: np.ndarray | None = None  # last known world state (fills occlusions)
+        self.tops: dict[str, tuple[float, float]] = {}  # class -> (top z, half width), as last perceived
 
     def state(self, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
         """World variables and their validity mask (objects not perceived are invalid)."""
@@ -81,14 +87,52 @@ class WorldModel:
             else:
                 vals += [float(o.position[0]), float(o.position[1])]
                 mask += [True, True]
+                self.tops[c] = (float(o.position[2]), 0.5 * float(max(o.size[0], o.size[1])))
         return np.array(vals), np.array(mask)
+
+    def contact(self, tool: np.ndarray, s: np.ndarray, m: np.ndarray, action: np.ndarray,
+                finger: float = 0.015) -> np.ndarray:
+        """A kinematic cue per object: the part of the commanded tool path (xy) beyond the
+        point where the tool would first touch the object (its half width plus ``finger``),
+        if the path ends below the object's top; 0 otherwise. An input, not a prediction:
+        the model learns what such a contact does (a push moves the object about that far;
+        an object between the fingers does not move)."""
+        out = np.zeros(2 * len(self.classes))
+        a = np.asarray(action[:2], dtype=float)
+        aa = float(a @ a)
+        if aa < 1e-8:
+            return out
+        end_z = float(tool[2] + action[2])
+        for k, c in enumerate(self.classes):
+            i = 2 + 2 * k
+            if not m[i] or c not in self.tops:
+                continue
+            top, half = self.tops[c]
+            if end_z > top + 0.01:
+                continue
+            r = s[i:i + 2] - tool[:2]
+            rad = half + finger
+            rr = float(r @ r)
+            if rr <= rad * rad:
+                t0 = 0.0
+            else:
+                b = float(r @ a)
+                disc = b * b - aa * (rr - rad * rad)
+                if disc < 0 or b <= 0:
+                    continue
+                t0 = (b - np.sqrt(disc)) / aa
+                if t0 > 1.0:
+                    continue
+            out[2 * k:2 * k + 2] = (1.0 - t0) * a
+        return out
 
     def _input(self, tool: np.ndarray, s: np.ndarray, m: np.ndarray, action: np.ndarray) -> np.ndarray:
         rel = s.copy()
         for i in range(2, len(s), 2):  # object positions relative to the tool (what matters for contact)
             rel[i:i + 2] = np.clip((s[i:i + 2] - tool[:2]) / 0.1, -3.0, 3.0) if m[i] else 0.0
         act = np.concatenate([action[:3] / 0.1, action[3:]])
-        return np.concatenate([(tool - TOOL_CENTRE) / 0.2, rel, act, m.astype(float)])
+        cue = self.contact(tool, s, m, action) / 0.05
+        return np.concatenate([(tool - TOOL_CENTRE) / 0.2, rel, act, cue, m.astype(float)])
 
     def predict(self, tool: np.ndarray, s: np.ndarray, m: np.ndarray, action: np.ndarray) -> np.ndarray:
         x = torch.tensor(self._input(tool, s, m, action), dtype=torch.float32)

@@ -80,3 +80,20 @@ def test_a_goal_never_reached_again_is_abandoned_not_mastered():
     assert [r.id for r in out] == [g.id] and out[0].retired and not Effectance.mastered(out[0])
     assert not eff.active
     assert eff.detect(40, PUSH, None, 0.9) is None  # not made again at once
+
+
+def test_an_abandoned_goal_is_made_again_sooner_than_a_mastered_one():
+    """recreate_abandoned_after: an effect the robot could not reproduce (its object out of
+    reach) becomes a new goal when it happens again unpredicted; a mastered one waits."""
+    eff = Effectance(EffectanceConfig(abandon_after=20, recreate_after=100, recreate_abandoned_after=10))
+    g = eff.detect(1, PUSH, None, 0.9)
+    for t in range(2, 23):
+        eff.update(t, set(), 0.0)
+    assert not eff.active  # abandoned at 22
+    assert eff.detect(30, PUSH, None, 0.9) is None  # 8 steps later: not yet
+    g2 = eff.detect(33, PUSH, None, 0.9)
+    assert g2 is not None and g2.id != g.id
+    # mastered: retired on predicted reaches, then not made again for recreate_after steps
+    assert reach_often(eff, g2.id, reach_error=0.05, other_error=0.9) == [g2.id]
+    assert eff.detect(60, PUSH, None, 0.9) is None
+    assert eff.detect(140, PUSH, None, 0.9) is not None

@@ -27,6 +27,11 @@ def test_targets_stay_in_the_workspace_and_pushes_go_towards_its_middle(kin):
         res = lr.step(obs, False, None)
         t = res.action.tool_target
         assert t is not None
+        if res.reason in ("no reachable candidate", "closing the fingers for a push"):
+            # back to the ready pose, or still while the fingers close (by design)
+            assert np.allclose(t, kin.ready_pos if res.reason.startswith("no") else obs.tool)
+            obs = w.advance(res.action)
+            continue
         assert cfg.explore.x_range[0] - 0.1 - 1e-9 <= t[0] <= cfg.explore.x_range[1] + 0.1 + 1e-9
         assert cfg.explore.y_range[0] - 0.1 - 1e-9 <= t[1] <= cfg.explore.y_range[1] + 0.1 + 1e-9
         assert t[2] <= TABLE_Z + 0.2 + 1e-9

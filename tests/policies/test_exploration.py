@@ -1,0 +1,49 @@
+"""Exploration's candidates and kinematic predictions, and the world model's contact cue,
+on the kinematic table world (not the simulator)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.policies.exploration import ExploreConfig, Explorer, object_middle
+from services.policies.types import Action
+from services.policies.world_model import WorldModel, action_vector
+from tests.policies.kinworld import TABLE_Z, KinWorld, Obj
+
+
+def test_some_candidates_are_at_objects_and_down_onto_them_predicts_between_the_pads(kin):
+    ex = Explorer(kin, ExploreConfig(seed=2))
+    w = KinWorld(kin, [Obj("green_brick", [0.68, -0.20], size=[0.04, 0.04, 0.04])])
+    obs = w.observe()
+    mid = object_middle(obs.objects()[0])
+    cands = ex.candidates(obs)
+    near = [t for t in cands if np.linalg.norm(t[:2] - mid[:2]) < 0.04]
+    assert len(near) >= int(0.3 * len(cands)) - 1  # object_fraction, over the object
+    assert all(t[2] > mid[2] + 0.02 + 0.01 for t in near if np.linalg.norm(t[:2] - mid[:2]) > 0.015)
+    # the tool over the object: straight down between the open fingers is predicted as such
+    q = kin.ik(mid + np.array([0.0, 0.0, 0.05]), seed=obs.q).q
+    obs = w.advance(Action(arm=q))
+    assert not obs.between_pads
+    assert ex.predict(obs, mid)["object_between_pads"] == 1.0
+    assert ex.predict(obs, mid + np.array([0.0, 0.0, 0.05]))["object_between_pads"] == 0.0
+    assert ex.predict(obs, mid + np.array([0.10, 0.0, 0.0]))["object_between_pads"] == 0.0
+
+
+def test_the_contact_cue_is_the_path_beyond_the_touch_point_low_over_the_table():
+    wmod = WorldModel()
+    s = np.zeros(len(wmod.variables))
+    m = np.zeros(len(wmod.variables), dtype=bool)
+    i = wmod.variables.index("orange_brick_x")
+    s[i:i + 2] = [0.70, -0.10]
+    m[i:i + 2] = True
+    wmod.tops["orange_brick"] = (TABLE_Z + 0.02, 0.01)
+    k = 2 * wmod.classes.index("orange_brick")
+    low = np.array([0.60, -0.10, TABLE_Z + 0.012])
+    # 15 cm along x through the brick: touches it at 0.675 (half width 1 cm + finger 1.5 cm)
+    cue = wmod.contact(low, s, m, action_vector(low, low + [0.15, 0.0, 0.0], False))
+    assert np.allclose(cue[k:k + 2], [0.075, 0.0], atol=1e-6)
+    # beside it, above it, or stopping short of it: no contact
+    for start, d in ((low + [0, 0.05, 0], [0.15, 0, 0]), (low + [0, 0, 0.05], [0.15, 0, 0]),
+                     (low, [0.05, 0, 0])):
+        cue = wmod.contact(start, s, m, action_vector(start, start + np.array(d), False))
+        assert np.allclose(cue, 0.0), (start, d, cue)
