@@ -62,7 +62,7 @@ def test_operational_short_run_assembles_and_restores_the_light(tmp_path: Path) 
 
 def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) -> None:
     exp = load_experiment(EXPERIMENTS["bootstrap"])
-    result = run_experiment(exp, tmp_path / "bs", seed=1, progress=False, steps=120)
+    result = run_experiment(exp, tmp_path / "bs", seed=1, progress=False, steps=240)
     assert result.complete
     data = result.timeline.to_data()
     drives = {d for t in data["ticks"] for d in t["drives"]}
@@ -98,6 +98,26 @@ def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) ->
 
     models = learned_models(tmp_path / "bs")
     assert any(m["model"].stats.get("samples", 0) > 0 and m["origin"] == "virtual" for m in models), models
+    # issue 7: a utility model trained on-line from the robot's own samples in the simulator
+    # ranks states as Fig. 7 shows, checked on a grid over the (distance, speed) region the
+    # robot experienced (the 95th percentiles of its samples): push highest at distance ~0
+    # with a speed above 0, falling with distance, faster better at contact; grasp higher the
+    # closer and the slower. Only models of goals reached at least 3 times count.
+    from experiments.bootstrap_report import grasp_shape_ok, push_shape_ok
+    from services.policies.utility import UtilityModel
+
+    checks: dict[str, list[dict]] = {}
+    for m in models:
+        st = m["model"].stats
+        if m["origin"] != "virtual" or st.get("reached", 0) < 3 or m["skill"] not in ("push", "grasp"):
+            continue
+        um = UtilityModel.from_model(m["model"])
+        extent = (st["distance_p95"], st["gripper_speed_p95"])
+        shape = push_shape_ok if m["skill"] == "push" else grasp_shape_ok
+        checks.setdefault(m["skill"], []).append({"goal": m["goal"], "reached": st["reached"],
+                                                  **shape(um.value, extent)})
+    assert any(c["ok"] for c in checks.get("grasp", [])), json.dumps(checks)
+    assert any(c["ok"] for c in checks.get("push", [])), json.dumps(checks)
 
 
 @pytest.mark.slow
