@@ -3,9 +3,10 @@ novel one executed.
 
 A candidate is a gripper target over the table (random, within ``max_step`` of the tool,
 low over the table more often than high, so that objects get touched by chance); a
-fraction (``object_fraction``) are aimed at perceived objects: over one, or, once the tool
-is over it, straight down between the open fingers (where the close-gripper reflex may
-catch it). Low moves are straight (fine) steps, as the skills make them. Its
+fraction (``object_fraction``) are aimed at perceived objects: over one, or, from above it
+(within 10 cm, on a steep line), straight down to its middle (between the open fingers,
+where the close-gripper reflex may catch it; a kinematic prediction of the range sensor
+marks such a candidate, so it is novel while that state is rare). Low moves are straight (fine) steps, as the skills make them. Its
 predicted next state is kinematic: the tool at the target, the gripper speed of that
 motion, and the percept variables that follow from it (distance and bearing to the
 object in focus). Candidates are scored by the ``motivation/novelty`` queryable (the
@@ -167,11 +168,14 @@ class Explorer:
         return out
 
     def _at_object(self, obs: Observation, o: PerceivedObject, tz: float) -> np.ndarray:
-        """A candidate at a perceived object: over it, or down onto it once over it."""
+        """A candidate at a perceived object: over it, or down onto it from above."""
         mid = object_middle(o)
         top = mid[2] + 0.5 * o.size[2]
-        over = float(np.linalg.norm(obs.tool[:2] - mid[:2])) < 0.015 and float(obs.tool[2]) > mid[2]
-        if over and self.rng.random() < 0.6:
+        # down onto it from where the tool is, if that is above its top and near enough for
+        # a steep line (within 10 cm); else over it
+        xy = float(np.linalg.norm(obs.tool[:2] - mid[:2]))
+        steep = xy < 0.10 and float(obs.tool[2]) > top + 0.5 * xy
+        if steep and self.rng.random() < 0.6:
             z = self.rng.uniform(max(mid[2], tz + 0.012), max(mid[2], tz + 0.012, float(obs.tool[2]) - 0.01))
             return np.array([mid[0], mid[1], z])
         t = np.array([mid[0] + self.rng.gauss(0.0, 0.01), mid[1] + self.rng.gauss(0.0, 0.01),

@@ -119,6 +119,11 @@ class UtilityLearner:
         self.um.train(steps=10)
         table = mid[2] - 0.5 * size[2]
         top = mid[2] + 0.5 * size[2]
+        if obs.holding:
+            # the effect goes on (caught by the reflex, or by fingers closing on it): the arm
+            # holds still until the reflex puts the piece down, so it is not carried off
+            return StepResult(Action(arm=obs.q.copy(), speed=0.5, tool_target=obs.tool.copy()),
+                              "learn", "running", "holding: still until it is put down")
         if (self.effect == "push" and not obs.holding and not obs.between_pads and obs.gripper is not None
                 and obs.gripper.opening > 0.1):
             # a push is made with closed fingers: wait until they are (closing fingers that
