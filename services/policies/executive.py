@@ -41,7 +41,8 @@ Preemption rule (when the selected goal changes while a policy runs):
 - every commanded motion is one tick long, so the switch happens at the next tick
   boundary, after the motion of this tick (the atomic motion) has been executed;
 - a skill in an atomic phase (closing or releasing the gripper, pressing, lifting a
-  fresh grasp) finishes that phase first (at most ``cfg.atomic_ticks`` ticks);
+  fresh grasp) finishes that phase first (at most ``cfg.atomic_ticks`` ticks); showing
+  (raise, present) is atomic only against the goals of the drive that started it;
 - a held piece is never dropped in mid-air: if the gripper holds something and the new
   policy does not use a held piece (put_object_in, show_object), the executive first
   sets it down on the table below (``set_down``), then switches; the same when a policy
@@ -124,6 +125,7 @@ class Running:
     then: str | None = None  # goal to switch to after a set_down
     sub_policy: str = ""  # exploration: the random policy being tried
     retry_at: int = -1  # exploration standing in for policies that just failed: try them again then
+    drive: str = ""  # the drive that selected the goal when the policy started
 
 
 @dataclass
@@ -476,7 +478,9 @@ class Executive:
         # --- preemption ---
         if cur is not None and cur.goal != goal_id and cur.then is None:
             sk = cur.skill
-            if sk is not None and sk.atomic() and cur.atomic_waited < self.cfg.atomic_ticks:
+            same_drive = mot is not None and bool(cur.drive) and mot.selected_drive == cur.drive
+            if (sk is not None and (sk.atomic() or (same_drive and sk.atomic_within_drive()))
+                    and cur.atomic_waited < self.cfg.atomic_ticks):
                 cur.atomic_waited += 1  # finish the atomic phase first
             elif (self._holding_shown and obs.holding and cur.kind in ("put_object_in", "set_down")
                   and self._next_policy(goal_id, obs) == "show_object"):
@@ -510,6 +514,8 @@ class Executive:
                                     PolicyStatus(tick=obs.tick, policy="", goal_id=goal_id, phase="",
                                                  result="idle", reason="goal already achieved"))
             cur, err = self._start(goal_id, obs)
+            if cur is not None and mot is not None:
+                cur.drive = mot.selected_drive
             if cur is not None and obs.holding and cur.kind in NEEDS_FREE:
                 # a piece is still held (the last policy ended holding it): set it down first
                 sd = SKILLS["set_down"](self.kin, self.cfg.skills, {

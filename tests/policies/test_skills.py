@@ -209,13 +209,14 @@ def test_show_object_is_atomic_while_raising_and_presenting(kin):
     phases = []
     for _ in range(60):
         res = sk.step(obs)
-        phases.append((sk.phase, sk.atomic()))
+        phases.append((sk.phase, sk.atomic_within_drive()))
         obs = w.advance(res.action)
         if res.result != "running":
             break
     assert res.result == "success", res.reason
     assert all(at for ph, at in phases if ph in ("raise", "present"))
     assert any(ph == "grasp" and not at for ph, at in phases)
+    assert not sk.atomic()  # against another drive's goal it yields
 
 
 def test_a_piece_in_the_basket_is_not_collected_again(kin):

@@ -131,6 +131,11 @@ class Skill:
         """True while the skill is in a phase that must complete before a switch (closing)."""
         return False
 
+    def atomic_within_drive(self) -> bool:
+        """True while the skill is in a phase that must complete before a switch to another
+        goal of the same drive; a goal of another drive interrupts it as usual."""
+        return False
+
     # --- helpers --------------------------------------------------------------------
     def set_phase(self, phase: str) -> None:
         self.phase = phase

@@ -3,8 +3,8 @@
 The show pose is ``show_pose`` (config; in front of the head camera, above the table),
 shifted sideways towards the bearing of the human in view. Phases: grasp (a
 grasp_object sub-skill, only when nothing is held) -> raise -> present (held for
-``show_ticks`` ticks); raise and present are atomic (finished before a switch, within the
-executive's ``atomic_ticks``). Success after presenting while still holding. Fails when no
+``show_ticks`` ticks); raise and present are atomic against the same drive's other goals
+(finished before a switch, within the executive's ``atomic_ticks``), not against another drive. Success after presenting while still holding. Fails when no
 human is in view. Params: ``object`` (class to grab, default: an assembled piece if
 one is perceived, else green_brick), ``role`` (only show to this role, optional).
 """
@@ -28,13 +28,15 @@ class ShowObject(GraspFirstSkill):
         self.pose: np.ndarray | None = None
 
     def atomic(self) -> bool:
+        return self.sub is not None and self.sub.atomic()
+
+    def atomic_within_drive(self) -> bool:
         # presenting is one act: a piece swung up and taken away at once was not shown (the
         # verifier needs the sim's show_dwell to look at it). The motivation's G6 holds as
-        # soon as the gripper points at the human, so without this the next goal (G10: put
-        # it back) took the piece away on the same tick, over and over
-        if self.phase in ("raise", "present"):
-            return True
-        return self.sub is not None and self.sub.atomic()
+        # soon as the gripper points at the human, so without this the human drive's next
+        # goal (G10: put it back) took the piece away on the same tick, over and over. A
+        # stronger drive (the task, the light) still interrupts it at once
+        return self.phase in ("raise", "present")
 
     def _human_bearing(self, obs: Observation) -> float:
         humans = obs.percept.humans if obs.percept else []
