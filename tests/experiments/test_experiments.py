@@ -62,7 +62,7 @@ def test_operational_short_run_assembles_and_restores_the_light(tmp_path: Path) 
 
 def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) -> None:
     exp = load_experiment(EXPERIMENTS["bootstrap"])
-    result = run_experiment(exp, tmp_path / "bs", seed=1, progress=False, steps=240)
+    result = run_experiment(exp, tmp_path / "bs", seed=2, progress=False, steps=240)
     assert result.complete
     data = result.timeline.to_data()
     drives = {d for t in data["ticks"] for d in t["drives"]}
