@@ -51,25 +51,10 @@ class Session2IK(ArmKinematics):
         for i, v in zip(self._jidx, q, strict=True):
             pb.resetJointState(self._body, i, float(v), physicsClientId=self._cid)
 
-    def _dls(self, q: np.ndarray, pos: np.ndarray, quat: np.ndarray, iters: int) -> np.ndarray:
+    def _joint_vector(self) -> list[float]:
         import pybullet as pb
 
-        zeros = [0.0] * len(self._movable)
-        for _ in range(iters):
-            self._set(q)
-            p, o = self._tool_pose()
-            ep = pos - p
-            eo = self._rot_error(o, quat)
-            if np.linalg.norm(ep) < 1e-4 and np.linalg.norm(eo) < 1e-3:
-                break
-            allq = [pb.getJointState(self._body, j, physicsClientId=self._cid)[0] for j in self._movable]
-            jl, ja = pb.calculateJacobian(self._body, self._tool, (0, 0, 0), allq, zeros, zeros,
-                                          physicsClientId=self._cid)
-            J = np.vstack([np.array(jl)[:, self._arm_in_movable], 0.3 * np.array(ja)[:, self._arm_in_movable]])
-            e = np.concatenate([ep, 0.3 * eo])
-            dq = J.T @ np.linalg.solve(J @ J.T + 0.02 * np.eye(6), e)
-            q = self.clip(q + np.clip(dq, -0.3, 0.3))
-        return q
+        return [pb.getJointState(self._body, j, physicsClientId=self._cid)[0] for j in self._movable]
 
 
 def ik_side_by_side(n: int = 60, blocks: int = 5) -> tuple[dict[str, list[float]], bool]:

@@ -164,6 +164,10 @@ class ArmKinematics:
             angle -= 2 * math.pi
         return np.array(axis) * angle
 
+    def _joint_vector(self) -> list[float]:
+        """Every movable joint's position, as getJointState would read it (only _set moves joints)."""
+        return self._q_movable.tolist()
+
     def _dls(self, q: np.ndarray, pos: np.ndarray, quat: np.ndarray, iters: int) -> np.ndarray:
         zeros = [0.0] * len(self._movable)
         for _ in range(iters):
@@ -173,7 +177,7 @@ class ArmKinematics:
             eo = self._rot_error(o, quat)
             if np.linalg.norm(ep) < 1e-4 and np.linalg.norm(eo) < 1e-3:
                 break
-            allq = self._q_movable.tolist()  # what getJointState would read: only _set moves joints
+            allq = self._joint_vector()
             jl, ja = pb.calculateJacobian(
                 self._body, self._tool, (0, 0, 0), allq, zeros, zeros, physicsClientId=self._cid
             )
