@@ -18,9 +18,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from motive.regions import AREAS
 from services.perception.config import AttentionConfig
 
-REGIONS = {"storage_area", "assembly_area", "basket"}
+REGIONS = set(AREAS)
 RULES = ("nearest_graspable", "nearest", "salient")
 
 

@@ -4,9 +4,10 @@
   (``2 * brick_height`` +- ``height_tol``), or about one brick height above a green blob
   at the same xy (within ``assembled_xy_tol``), is an **assembled piece**; the green blob
   under it (if visible) is absorbed into it.
-- ``membership``: an object is *in* a region (storage area, assembly area, basket) when the
-  image projection of its footprint point (its xy at its support height) lies inside the
-  region blob's convex hull, so pieces occluding the region do not cut it apart.
+- ``membership``: an object is *in* a region (storage area, assembly area, basket) when its
+  xy lies in the region's footprint (centre +- half its extent, :mod:`motive.regions`, the
+  test the executive's skills use too; a region's extent is that of its whole blob, so
+  pieces occluding it do not cut it apart).
 - ``GraspMemory``: what the primary gripper holds. While the gripper is open, the piece
   under it (the track, visible or recently seen since the arm occludes it from the ceiling,
   nearest the tip in xy within ``held_radius``) is remembered; when holding begins, that is
@@ -21,15 +22,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import cv2
 import numpy as np
 
+from motive.regions import AREAS, area_containing
 from services.perception.config import ObjectsConfig
-from services.perception.objects import Blob, CameraModel
+from services.perception.objects import Blob
 
 BRICKS = ("green_brick", "orange_brick")
 PIECES = (*BRICKS, "assembled_piece")
-REGIONS = ("storage_area", "assembly_area", "basket")
+REGIONS = AREAS
 
 
 @dataclass
@@ -84,22 +85,13 @@ def compose(blobs: list[Blob], cfg: ObjectsConfig) -> list[SceneObject]:
     return out
 
 
-def membership(objs: list[SceneObject], cam: CameraModel) -> None:
-    """Set ``inside`` of every piece to the region whose hull contains its footprint."""
-    regions = [o for o in objs if o.cls in REGIONS and o.blob.hull is not None]
+def membership(objs: list[SceneObject]) -> None:
+    """Set ``inside`` of every piece on the table to the region whose footprint holds it."""
+    regions = [(o.cls, o.position, o.size) for o in objs if o.cls in REGIONS]
     for o in objs:
         if o.cls in REGIONS or o.held:
             continue
-        u, v, d = cam.project(np.array([o.position[0], o.position[1], o.support]))
-        if d <= 0:
-            continue
-        best = ""
-        for r in regions:
-            inside = cv2.pointPolygonTest(r.blob.hull, (float(u), float(v)), False) >= 0
-            # prefer the basket over a flat area under it (the basket may stand on one)
-            if inside and (not best or r.cls == "basket"):
-                best = r.cls
-        o.inside = best
+        o.inside = area_containing(o.position, regions)
 
 
 class GraspMemory:

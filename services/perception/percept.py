@@ -232,7 +232,7 @@ class PerceptionCore:
                     scene, self.tracker, cam, depth, self.grasp.held_id, holding, primary_tip,
                     stats["table_z"], dark=self._light < cfg.keep_in_dark_below,
                 )
-            membership(scene, cam)
+            membership(scene)
             self._scene = scene
         else:
             # no new frame: keep the last scene; the gripper state still moves on

@@ -16,6 +16,7 @@ import msgspec
 import numpy as np
 
 from motive.messages import PerceivedObject
+from motive.regions import AREAS, area_containing
 from services.policies.kinematics import ArmKinematics, IKError
 from services.policies.types import Action, Observation, StepResult
 
@@ -45,6 +46,12 @@ class SkillConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     push_step: float = 0.05  # m of push per tick
     push_clearance: float = 0.05  # start a push this far behind the object's near face
     push_height: float = 0.01  # tool (fingertip) height above the table while pushing: contact low
+    # the skills guided by the ceiling camera (grasp, put, push, press, show) cannot act below
+    # this ambient light (perception's `light` estimate): they fail with "too dark". The
+    # authors' code has the same rule (actions need more than 20 lux); it is what makes a
+    # robot whose task outranks its energy drive unable to go on once the light runs out
+    # (Fig. 9, cases c, d, f). Asking for help and setting a held piece down need no sight.
+    min_light: float = 0.15
     look_pose: list[float] = msgspec.field(default_factory=lambda: [0.40, -0.50, 0.05])  # tool: arm out of the camera's view
     push_contact: float = 0.034  # m from the tool centre to the pushed face at the end (incl. the slide)
     push_tol: float = 0.04  # a push succeeded when the object is this close to its destination
@@ -60,17 +67,12 @@ class SkillConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     )
 
 
-AREAS = ("storage_area", "assembly_area", "basket")
-
-
 def in_area(obs: Observation, o: PerceivedObject) -> str:
-    """The area (storage, assembly, basket) whose footprint holds the object's centre, or ''."""
-    for a in obs.objects():
-        if a.cls in AREAS and a.track_id != o.track_id:
-            half = np.array(a.size[:2]) / 2
-            if np.all(np.abs(np.array(o.position[:2]) - np.array(a.position[:2])) <= half):
-                return a.cls
-    return ""
+    """The area (storage, assembly, basket) whose footprint holds the object's centre, or ''
+    (:func:`motive.regions.area_containing`, the definition perception's scalars use)."""
+    return area_containing(
+        o.position, ((a.cls, a.position, a.size) for a in obs.objects() if a.cls in AREAS and a.track_id != o.track_id)
+    )
 
 
 class SkillError(Exception):
@@ -82,6 +84,7 @@ class Skill:
 
     name: ClassVar[str] = "skill"
     needs_holding: ClassVar[bool | None] = None  # True: needs a held piece; False: a free gripper
+    needs_sight: ClassVar[bool] = True  # guided by the camera: fails below ``SkillConfig.min_light``
 
     def __init__(self, kin: ArmKinematics, cfg: SkillConfig, params: dict[str, Any] | None = None) -> None:
         self.kin = kin
@@ -106,6 +109,10 @@ class Skill:
         if self.ticks > self.timeout:
             return self._end(StepResult(Action(), self.phase, "failure",
                                         f"timeout after {self.timeout} ticks in phase {self.phase}"))
+        light = obs.scalar("light", 1.0)
+        if self.needs_sight and light < self.cfg.min_light:
+            return self._end(StepResult(Action(), self.phase, "failure",
+                                        f"too dark to see: light {light:.2f} < {self.cfg.min_light:.2f}"))
         try:
             res = self._step(obs)
         except IKError as exc:

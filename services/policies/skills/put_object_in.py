@@ -14,11 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from motive.regions import AREAS
 from services.policies.skills.base import SkillError
 from services.policies.skills.grasp_object import GraspFirstSkill
 from services.policies.types import Observation, StepResult
-
-AREAS = ("assembly_area", "storage_area", "basket")
 
 
 class PutObjectIn(GraspFirstSkill):
