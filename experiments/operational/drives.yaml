@@ -14,7 +14,7 @@
 # - every operational drive is 1 ("fully active") whenever its need is plainly unmet: the
 #   task drive always, except on the step a piece is stored (no lingering satiation); the
 #   human drive while a human waits; the energy drive once the light is below 0.35, where
-#   the cameras stop being fully reliable. Two unmet needs then compare by their
+#   the cameras stop being fully reliable (and 0 above 0.5). Two unmet needs then compare by their
 #   coefficients alone, whatever the values.
 version: 1
 doc: Operational drives (task, human, energy, maintenance, integrity) and the cognitive drives
@@ -68,14 +68,19 @@ drives:
     # `light` is in [0, 1], and b = 10 keeps the curve's shape over that range.
     input: light
     function: {type: power, a: 0.8, b: 10.0}
-    # 0.8^10 = 0.107 at full light -> 0 ("0 when the light is high"); 0.8^3.5 = 0.458 at light
-    # 0.35 -> 1 (the drive limit, below it the camera images get noisy and objects start to
-    # be missed). Session 1 normalized to 1 only at light 0, so a fully active task drive
-    # (0.85) was beaten only below light 0.065, when the robot no longer sees: the order of
-    # c_energy and c_task made no difference. Now a stronger energy drive takes control
-    # between light ~0.41 (c_task/c_energy 0.85) and 0.35 (equal), while the robot still sees;
-    # a weaker one never beats a task drive that has an available goal.
-    normalize: {lo: 0.107374, hi: 0.457947}
+    # 0.8^5 = 0.328 at light 0.5 -> 0 (a bright room: the drive is 0 above light 0.5, as the
+    # authors' curve, which is ~0 until the last 15 % of the lamp's range); 0.8^3.5 = 0.458 at
+    # light 0.35 -> 1 (the drive limit, below it the camera images get noisy and objects start
+    # to be missed). A stronger energy drive takes control between light ~0.37 (c_task /
+    # c_energy 0.85) and 0.35 (equal), while the robot still sees; a weaker one never beats a
+    # task drive that has an available goal.
+    # History: session 1 normalized to 1 only at light 0, so a fully active task drive (0.85)
+    # was beaten only below light 0.065, when the robot no longer sees: the order of c_energy
+    # and c_task made no difference. Sessions 2-3 had lo at full light (0.107): the drive rose
+    # from the moment the lamp went on, so whenever the task drive had no goal (the bricks
+    # run out, Fig. 10 at ~370) the energy drive (0.3-0.7 by then) outranked novelty (~0.2)
+    # and asked for light instead of novelty taking over.
+    normalize: {lo: 0.327680, hi: 0.457947}
     coefficient: 1.0
     regulation:
       type: homeostatic

@@ -56,11 +56,11 @@ def test_energy_shape_is_decreasing_in_light():
     spec = load_drives(REPO / "experiments/operational/drives.yaml")
     d = Drive("energy", spec.drives["energy"])
     vals = [d.value_f({"light": x / 20}, None) for x in range(21)]
-    # 1 (the drive limit) at and below light 0.35, strictly decreasing above, 0 at full light
-    assert all(v == pytest.approx(1.0) for v in vals[:8])
-    assert all(b < a for a, b in zip(vals[7:], vals[8:], strict=False))
-    assert vals[-1] == pytest.approx(0.0, abs=1e-6)
-    assert 0.8 < d.value_f({"light": 0.4}, None) < 0.9
+    # 1 (the drive limit) below light 0.35, strictly decreasing from 0.35 to 0.5, 0 from 0.5 up
+    assert all(v == pytest.approx(1.0, abs=1e-3) for v in vals[:8])
+    assert all(b < a for a, b in zip(vals[7:10], vals[8:11], strict=False))
+    assert all(v == pytest.approx(0.0, abs=1e-6) for v in vals[10:])
+    assert 0.55 < d.value_f({"light": 0.4}, None) < 0.7
 
 
 def test_expression_input_and_history():

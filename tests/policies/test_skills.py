@@ -251,3 +251,15 @@ def test_a_brick_out_of_reach_is_not_chosen_while_another_will_do(kin):
     obs2 = w2.observe()
     _, params = ex._bind("grasp_object", {"object": "brick"}, obs2)
     assert params["track_id"] == obs2.objects("green_brick")[0].track_id
+
+
+def test_sight_guided_skills_fail_in_the_dark_and_asking_does_not(kin):
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+    w.light = CFG.min_light - 0.05
+    res = run_skill(w, make(kin, "grasp_object", {"object": "green_brick"}))
+    assert res[-1].result == "failure" and "too dark" in res[-1].reason and len(res) == 1
+    assert w.held is None
+    ask = make(kin, "ask_nicely", {"text": "help"})
+    assert ask.step(w.observe()).result == "running"  # speech needs no light
+    w.light = CFG.min_light + 0.05
+    assert run_skill(w, make(kin, "grasp_object", {"object": "green_brick"}))[-1].result == "success"

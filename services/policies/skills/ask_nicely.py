@@ -16,6 +16,7 @@ WATCH = ("human_present", "bricks_on_table", "button_present", "light")
 
 class AskNicely(Skill):
     name = "ask_nicely"
+    needs_sight = False  # speech
 
     def __init__(self, *a, **kw) -> None:
         super().__init__(*a, **kw)

@@ -15,6 +15,7 @@ from services.policies.types import Observation, StepResult
 
 class SetDown(Skill):
     name = "set_down"
+    needs_sight = False  # straight down from where the arm is
 
     def atomic(self) -> bool:
         return True  # never interrupted: it is what makes an interruption safe
@@ -46,6 +47,7 @@ class SafePose(Skill):
     """Move the arm to the safe (ready) pose, gripper unchanged."""
 
     name = "safe_pose"
+    needs_sight = False
 
     def _step(self, obs: Observation) -> StepResult:
         from services.policies.types import Action
