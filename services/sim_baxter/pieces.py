@@ -74,6 +74,10 @@ class Pieces:
         c = p.createConstraint(green.body, -1, orange.body, -1, p.JOINT_FIXED, [0, 0, 0], rp, [0, 0, 0],
                                parentFrameOrientation=ro, physicsClientId=self.cid)
         p.changeConstraint(c, maxForce=200, physicsClientId=self.cid)
+        # the welded bricks must not also collide with each other: their contact fighting the
+        # constraint propelled a resting piece ~3 cm a minute (up to ~1.5 cm a tick seen in
+        # runs), out of the storage area and off the table with nothing touching it
+        p.setCollisionFilterPair(green.body, orange.body, -1, -1, 0, physicsClientId=self.cid)
         self.welds[green.name] = (orange.name, c)
 
     def forget(self, name: str) -> None:

@@ -387,3 +387,21 @@ def test_camera_info_projects_known_points_onto_the_images() -> None:
         assert abs(depth[int(round(v)), int(round(u))] - z) < 0.003
     finally:
         sim.close()
+
+
+def test_an_assembled_piece_at_rest_stays_where_it_was_put(tmp_path: Path) -> None:
+    """The weld of orange on green does not propel the piece (its bricks do not collide with
+    each other as well: that contact fought the constraint and slid pieces out of storage)."""
+    sim = _sim(tmp_path)
+    try:
+        _place(sim, "green_brick_1", 0.62, -0.40)
+        _place(sim, "orange_brick_1", 0.624, -0.397, TABLE_TOP + 0.04 + 0.02 + 0.002)
+        _tick(sim)
+        assert sim.truth(sim.tick).assembled == 1
+        body = sim.world.objects["green_brick_1"].body
+        x0 = np.array(p.getBasePositionAndOrientation(body, physicsClientId=sim.cid)[0])
+        _tick(sim, 60)
+        x1 = np.array(p.getBasePositionAndOrientation(body, physicsClientId=sim.cid)[0])
+        assert np.linalg.norm(x1[:2] - x0[:2]) < 0.005, x1 - x0
+    finally:
+        sim.close()
