@@ -82,7 +82,7 @@ def sweep(argv: list[str]) -> int:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--jobs", type=int, default=0, help="parallel stacks (default: cores available)")
     p.add_argument("--out", default=str(REPO / "runs" / "sweep"))
-    p.add_argument("--cases", default="abcdefg", help="subset of the 7 cases")
+    p.add_argument("--cases", default="abcdefg", help="subset of the 7 cases (abcdefg, or a,b,...)")
     p.add_argument("--scenarios", default="none,verifier,collector,both")
     p.add_argument("--scale", type=float, default=1.0,
                    help="multiply every coefficient (the law depends only on their order)")
@@ -96,9 +96,13 @@ def sweep(argv: list[str]) -> int:
     except cfgmod.ConfigError as exc:
         print(f"motive sweep: {exc}", file=sys.stderr)
         return 2
-    ok = run_sweep(
-        out=Path(args.out), steps=args.steps, seed=args.seed, jobs=args.jobs,
-        cases=list(args.cases), scenarios=args.scenarios.split(","), scale=args.scale,
-        extra_sets=sets,
-    )
+    try:
+        ok = run_sweep(
+            out=Path(args.out), steps=args.steps, seed=args.seed, jobs=args.jobs,
+            cases=list(args.cases.replace(",", "").strip()), scenarios=args.scenarios.split(","),
+            scale=args.scale, extra_sets=sets,
+        )
+    except ValueError as exc:
+        print(f"motive sweep: {exc}", file=sys.stderr)
+        return 2
     return 0 if ok else 1

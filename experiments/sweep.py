@@ -105,6 +105,12 @@ def run_sweep(
     from experiments.runner import load_experiment, run_experiment
     from experiments.summary import count_summary
 
+    unknown = [c for c in cases if c not in CASES]
+    if unknown:
+        raise ValueError(f"unknown case(s) {unknown}; the cases are {sorted(CASES)}")
+    unknown = [s for s in scenarios if s not in SCENARIOS]
+    if unknown:
+        raise ValueError(f"unknown scenario(s) {unknown}; the scenarios are {sorted(SCENARIOS)}")
     exp = load_experiment(EXPERIMENTS["operational"])
     exp.record = False
     jobs = jobs or max(1, len(os.sched_getaffinity(0)))
