@@ -6,7 +6,8 @@ rendered frame (before the RTF work, fast, full), physics cost, where a tick's t
 Runs the simulator in-process (services/sim_baxter/sim.py, no bus) exactly as the service
 does per tick: 10 sensor periods of physics_hz / 10 physics steps with proprioception encoded, the
 scenario logic, both cameras rendered and encoded, ground truth encoded. Figures of the
-variants (``before``: 240 Hz physics, 50 solver iterations, the floor drawn in the ceiling frame; ``fast`` and
+variants (``before``: 240 Hz physics, 50 solver iterations, the floor drawn in the ceiling frame; ``drawn``:
+``fast`` with the table and the wall drawn instead of filled in (session 3's defaults); ``fast`` and
 ``full``: the defaults in each render mode) are measured side by side in one run.
 """
 
@@ -140,7 +141,9 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     variants = {  # label -> config; "before": the simulator's settings before the RTF work
         "before": SimConfig(scenario=args.scenario, render="fast", physics_hz=240, solver_iterations=50,
-                            cull_unseen=False),
+                            cull_unseen=False, fill_backdrops=False),
+        # session 3's defaults: the table and the wall drawn (not filled in as backdrops)
+        "drawn": SimConfig(scenario=args.scenario, render="fast", fill_backdrops=False),
         "fast": SimConfig(scenario=args.scenario, render="fast"),
         "full": SimConfig(scenario=args.scenario, render="full"),
     }
@@ -151,7 +154,7 @@ def main() -> None:
         load[label] = time.perf_counter() - t0
     for label, cfg in variants.items():
         print(f"#   {label}: render {cfg.render}, physics {cfg.physics_hz} Hz, {cfg.solver_iterations} solver "
-              f"iterations, cull_unseen {cfg.cull_unseen}")
+              f"iterations, cull_unseen {cfg.cull_unseen}, fill_backdrops {cfg.fill_backdrops}")
     res: dict[str, dict[str, list[float]]] = {m: {} for m in sims}
     for _ in range(args.blocks):
         for render, sim in sims.items():
@@ -164,16 +167,17 @@ def main() -> None:
                 r.setdefault(f"per tick: {k} (ms)", []).append(v * 1000)
     med = {m: {k: statistics.median(v) for k, v in r.items()} for m, r in res.items()}
     labels = list(sims)
-    print(f"{'':40s}" + "".join(f"{n:>10s}" for n in labels) + f"{'fast/before':>12s}")
+    print(f"{'':40s}" + "".join(f"{n:>10s}" for n in labels) + f"{'fast/before':>12s}{'fast/drawn':>12s}")
     print(f"{'world build + URDF load (s, wall)':40s}" + "".join(f"{load[n]:10.2f}" for n in labels))
     for k in med["fast"]:
-        b, f = med["before"][k], med["fast"][k]
-        print(f"{k:40s}" + "".join(f"{med[n][k]:10.1f}" for n in labels) + f"{f / b if b else 0:12.2f}")
+        b, f, d = med["before"][k], med["fast"][k], med["drawn"][k]
+        print(f"{k:40s}" + "".join(f"{med[n][k]:10.1f}" for n in labels) + f"{f / b if b else 0:12.2f}"
+              f"{f / d if d else 0:12.2f}")
     period = SimConfig().tick_period
     for label, key in (("real-time factor, CPU", "per tick: tick (ms)"), ("real-time factor, wall", "per tick: wall (ms)")):
         print(f"{label:40s}" + "".join(f"{period * 1000 / med[n][key]:10.2f}" for n in labels))
-    print("where a frame's CPU goes (fast; ms, median of 3 blocks; + drawn / - left out)")
-    splits = [frame_split(sims["fast"], args.frames) for _ in range(3)]
+    print("where a frame's CPU goes (fast with the backdrops drawn; ms, median of 3 blocks; + drawn / - left out)")
+    splits = [frame_split(sims["drawn"], args.frames) for _ in range(3)]
     for cam in splits[0]:
         print(f"  {cam}: " + ", ".join(f"{k} {statistics.median(s[cam][k] for s in splits):+.1f}"
                                        if k != "as rendered" else f"{k} {statistics.median(s[cam][k] for s in splits):.1f}"

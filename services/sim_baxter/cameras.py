@@ -64,19 +64,30 @@ class Camera:
     def pose(self) -> tuple[list[float], list[float]]:
         return self.eye.tolist(), quat_from_matrix(self.rot)
 
-    def render(self, cid: int, ambient: float, diffuse: float, specular: float = 0.05) -> Frame:
+    def view(self) -> tuple[float, ...]:
         z, y = self.rot[:, 2], self.rot[:, 1]
-        view = p.computeViewMatrix(self.eye.tolist(), (self.eye + z).tolist(), (-y).tolist())
+        return tuple(p.computeViewMatrix(self.eye.tolist(), (self.eye + z).tolist(), (-y).tolist()))
+
+    @staticmethod
+    def light(ambient: float, diffuse: float, specular: float = 0.05) -> dict[str, object]:
+        """getCameraImage's light arguments (no shadows, light from (0.3, 0.2, 1.0))."""
+        return {"shadow": 0, "lightDirection": [0.3, 0.2, 1.0], "lightAmbientCoeff": ambient,
+                "lightDiffuseCoeff": diffuse, "lightSpecularCoeff": specular}
+
+    def render(self, cid: int, ambient: float, diffuse: float, specular: float = 0.05,
+               fill=None) -> Frame:  # noqa: ANN001 - fill: a callable (rgb, zbuffer) -> None
+        """The frame; ``fill(rgb, zbuffer)`` may paint into the raw buffers before the depth is
+        linearised (backdrop.py)."""
         w, h, rgba, zbuf, _ = p.getCameraImage(
-            self.width, self.height, view, self.proj, shadow=0,
-            lightDirection=[0.3, 0.2, 1.0], lightAmbientCoeff=ambient, lightDiffuseCoeff=diffuse,
-            lightSpecularCoeff=specular, renderer=p.ER_TINY_RENDERER,
-            flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=cid,
+            self.width, self.height, self.view(), self.proj, renderer=p.ER_TINY_RENDERER,
+            flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=cid, **self.light(ambient, diffuse, specular),
         )
         rgb = np.asarray(rgba, np.uint8).reshape(h, w, 4)[:, :, :3].copy()
+        zb = np.asarray(zbuf, np.float32).reshape(h, w)
+        if fill is not None:
+            fill(rgb, zb)
         depth = None
         if self.has_depth:
-            zb = np.asarray(zbuf, np.float32).reshape(h, w)
             n, f = self.near, self.far
             depth = (f * n / (f - (f - n) * zb)).astype(np.float32)
         return Frame(rgb, depth)

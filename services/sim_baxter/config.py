@@ -43,6 +43,9 @@ class SimConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     render: Literal["fast", "full"] = "fast"  # fast: collision shapes as visuals (~25 ms/frame)
     cameras: bool = True  # render and publish camera images
     cull_unseen: bool = True  # leave out of a camera's frame what it cannot see (the floor from the ceiling): same frames, cheaper
+    # fill the table (ceiling) and the far wall (head) in instead of rasterising them, while they
+    # cover the frame: same frames, ~10 ms less per frame (backdrop.py)
+    fill_backdrops: bool = True
     ceiling: CameraConfig = msgspec.field(default_factory=lambda: CameraConfig(fov_deg=45.0))
     ceiling_height: float = 1.0  # m above the table top
     head: CameraConfig = msgspec.field(default_factory=lambda: CameraConfig(fov_deg=50.0))

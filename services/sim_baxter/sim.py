@@ -27,6 +27,7 @@ from motive.messages import (
     TruthObject,
 )
 from services.sim_baxter import humans, operators
+from services.sim_baxter.backdrop import Backdrop
 from services.sim_baxter.cameras import Camera, Frame
 from services.sim_baxter.config import SimConfig
 from services.sim_baxter.grasp import Grasper
@@ -36,7 +37,19 @@ from services.sim_baxter.robot import Robot
 from services.sim_baxter.scenario import ObjectSpec, Scenario
 from services.sim_baxter.sensor_noise import SensorNoise
 from services.sim_baxter.timeline import Timeline, draw
-from services.sim_baxter.world import FLOOR_RGBA, TABLE_CENTER, TABLE_TOP, World
+from services.sim_baxter.world import (
+    FLOOR_RGBA,
+    FLOOR_Z,
+    TABLE_CENTER,
+    TABLE_SIZE,
+    TABLE_THICK,
+    TABLE_TOP,
+    WALL_HALF,
+    WALL_POS,
+    WALL_RGBA,
+    World,
+    rgba,
+)
 
 SIDES = ("right", "left")
 log = logging.getLogger("sim_baxter.sim")
@@ -82,6 +95,18 @@ class Sim:
         # (the table hides it; its triangles cost 12 ms of each frame; the frames are the same,
         # tests/sim_baxter/test_render_cost.py)
         self.unseen = {"ceiling": ((self.world.floor_visual, FLOOR_RGBA),)} if self.cfg.cull_unseen else {}
+        # the big flat faces behind everything else, filled in rather than drawn (backdrop.py)
+        for bd in getattr(self, "backdrops", {}).values():
+            bd.close()
+        self.backdrops: dict[str, Backdrop] = {}
+        if self.cfg.fill_backdrops and self.cfg.cull_unseen:
+            self.backdrops = {
+                "ceiling": Backdrop(self.world.table, (TABLE_SIZE[0] / 2, TABLE_SIZE[1] / 2, TABLE_THICK / 2),
+                                    (TABLE_CENTER[0], TABLE_CENTER[1], TABLE_TOP - TABLE_THICK / 2), rgba("table"),
+                                    "depth", axis=2, sign=1.0),
+                "head": Backdrop(self.world.wall, WALL_HALF, WALL_POS, WALL_RGBA, "cleared", axis=0, sign=-1.0),
+            }
+        self.timing["backdrop_frames"] = self.timing.get("backdrop_frames", 0)
         self.robot = Robot(c, self.cfg.render)
         self.grasper = Grasper(self.world, self.robot)
         self.pieces = Pieces(self.world)
@@ -117,6 +142,8 @@ class Sim:
         self._update_humans()
 
     def close(self) -> None:
+        for bd in self.backdrops.values():
+            bd.close()
         try:
             p.disconnect(self.cid)
         except p.error:
@@ -403,15 +430,32 @@ class Sim:
         self.cams["head"].set_pose(hp, hr[:, 2], np.array([0.0, 0.0, 1.0]))
 
     def render_frame(self, name: str, ambient: float, diffuse: float) -> Frame:
-        """The noise-free frame of camera ``name`` (placed), without the bodies it cannot see."""
-        hidden = self.unseen.get(name, ())
+        """The noise-free frame of camera ``name`` (placed), without the bodies it cannot see, its
+        backdrop filled in if it covers the frame (the same frame as drawing it)."""
+        cam = self.cams[name]
+        hidden = list(self.unseen.get(name, ()))
+        fill = None
+        bd = self.backdrops.get(name)
+        if bd is not None and bd.covers(cam.eye, cam.rot, cam.fx, cam.fy, cam.width, cam.height,
+                                        floor_z=FLOOR_Z if bd.mode == "cleared" else None):
+            colour, z = bd.look(cam.view(), tuple(cam.proj), cam.light(ambient, diffuse))
+            hidden.append((bd.body, bd.rgba))
+            self.timing["backdrop_frames"] += 1
+
+            def fill(rgb: np.ndarray, zb: np.ndarray) -> None:
+                if bd.mode == "depth":  # nothing nearer than the table: table
+                    mask = zb > np.float32(z)
+                    zb[mask] = z
+                else:  # nothing drawn: wall
+                    mask = zb >= np.float32(1.0)
+                rgb[mask] = colour
         for body, _ in hidden:  # alpha 0: TinyRenderer skips the body (its triangles cost, even hidden)
             p.changeVisualShape(body, -1, rgbaColor=[0, 0, 0, 0], physicsClientId=self.cid)
         try:
-            return self.cams[name].render(self.cid, ambient, diffuse)
+            return cam.render(self.cid, ambient, diffuse, fill=fill)
         finally:
-            for body, rgba in hidden:
-                p.changeVisualShape(body, -1, rgbaColor=rgba, physicsClientId=self.cid)
+            for body, rgba_ in hidden:
+                p.changeVisualShape(body, -1, rgbaColor=rgba_, physicsClientId=self.cid)
 
     def render(self, tick: int) -> list[tuple[CameraInfo, Image]]:
         """(info, image) of every camera (ceiling, head)."""

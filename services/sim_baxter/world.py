@@ -19,7 +19,10 @@ TABLE_CENTER = (0.80, 0.0)  # m, centre of the table top (x, y)
 TABLE_SIZE = (0.90, 1.40)  # m, extent along x and y
 TABLE_THICK = 0.04
 WALL_X = 2.6  # m: the far wall of the room (behind the humans)
+WALL_HALF = (0.02, 3.0, 1.3)  # m: the wall's half extents (x thickness, y width, z height)
 FLOOR_RGBA = [0.45, 0.45, 0.47, 1]
+WALL_RGBA = [0.67, 0.71, 0.75, 1]
+WALL_POS = (WALL_X, 0.0, FLOOR_Z + WALL_HALF[2])
 
 # Class defaults: size [x, y, z] m and mass kg.
 DEFAULT_SIZE: dict[str, tuple[float, float, float]] = {
@@ -80,10 +83,11 @@ class World:
             # this one out of every frame (drawn, it cost 12 ms of each ceiling frame under the
             # table, and z-fought with the visual floor in the head frame: docs/performance.md)
             p.changeVisualShape(self.floor, -1, rgbaColor=[0, 0, 0, 0], physicsClientId=c)
-            # the look ends under the far wall: beyond it the floor is hidden from every head pan, and
-            # its fragments, drawn before the wall covers them, cost 5 ms of each head frame
+            # the look ends at the far wall's front face: beyond it the floor is hidden from every
+            # head pan, and its fragments, drawn before the wall covers them, cost 5 ms of each head
+            # frame; nothing drawn lies behind the wall (backdrop.py fills the wall in)
             near = 1.0 - 3.0
-            hx = (WALL_X - near) / 2
+            hx = (WALL_X - WALL_HALF[0] - near) / 2
             vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[hx, 3, 0.01], rgbaColor=FLOOR_RGBA, physicsClientId=c)
             self.floor_visual = p.createMultiBody(0, -1, vis, [near + hx, 0, FLOOR_Z - 0.01], physicsClientId=c)
         he = [TABLE_SIZE[0] / 2, TABLE_SIZE[1] / 2, TABLE_THICK / 2]
@@ -94,8 +98,8 @@ class World:
         )
         p.changeDynamics(self.table, -1, lateralFriction=0.6, physicsClientId=c)
         # the room's far wall behind the humans (visual only): the head camera sees the room
-        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[0.02, 3.0, 1.3], rgbaColor=[0.67, 0.71, 0.75, 1], physicsClientId=c)
-        self.wall = p.createMultiBody(0, -1, vis, [WALL_X, 0, FLOOR_Z + 1.3], physicsClientId=c)
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=list(WALL_HALF), rgbaColor=WALL_RGBA, physicsClientId=c)
+        self.wall = p.createMultiBody(0, -1, vis, list(WALL_POS), physicsClientId=c)
         self._build_lamp()
 
     def _build_lamp(self) -> None:
