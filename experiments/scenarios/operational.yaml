@@ -2,7 +2,8 @@
 # light starts high and decays; the robot restores it with the button (lamp switch);
 # verification operator ~80-92 arrival (wants to see each stored piece), collection operator
 # ~200-225 (brings the basket, waits for basket_target pieces); the button is removed at
-# 250; the bricks run out at ~370 (afterwards only a help request brings more).
+# 250; the supply stops at ~345, the table is empty at ~370 (afterwards only a help request
+# brings more).
 # Positions: m in the robot base frame; bricks 0.04 m cubes (graspable), assembled =
 # orange on green. Choices not fixed by the paper are commented. Everything lies where the
 # right arm reaches with the gripper pointing down (x <= 0.76, or <= 0.80 for y in
@@ -52,4 +53,7 @@ helper:
   stay_ticks: 4
 events:
   - {at: {min: 245, max: 255}, kind: remove_button}
-  - {at: {min: 355, max: 375}, kind: bricks_run_out}
+  # the supply stops; the pair already on the table is used up in the next ~15-25 ticks, so
+  # the table is empty at ~355-380, the paper's "bricks run out at ~370" (a stop as late as
+  # 375 left no time before step 400 for novelty, a request and the refill)
+  - {at: {min: 340, max: 355}, kind: bricks_run_out}

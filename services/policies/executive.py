@@ -28,7 +28,8 @@ first class perceived now is used. Then these binding rules (``Executive._bind``
   again); without a place or human (G11, a sub-goal) the
   place is that of the most activated assembled-piece goal of the selected drive; a piece
   to show is one not put back (within ``shown_radius``) after being shown to the humans
-  still in view, if there is one;
+  in view (forgotten once nobody has been in view for ``forget_shown_after`` ticks), if
+  there is one;
 - ``put_object_in`` with an empty gripper grasps ``object`` first; with no ``place`` it
   sets the held piece down on the table (``set_down``, e.g. G10 gripper_is_free), except an
   assembled piece, which goes back into the storage area when one is perceived; an
@@ -98,6 +99,10 @@ class ExecutiveConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     )  # binarized (> 0.5) into the context of an LTM record; bricks_on_table as > 0
     exploration_goals: list[str] = msgspec.field(default_factory=list)  # goals always served by exploration
     shown_radius: float = 0.04  # m: a stored piece this near where a shown one was put back is that one
+    # the pieces shown are forgotten once nobody has been in view for this many ticks (a new
+    # visitor has seen nothing); a shorter gap is the head camera missing the human (the
+    # raised arm hides the badge while showing), and had the same piece shown again
+    forget_shown_after: int = 10
     retry_after: int = 5  # ticks a policy that just failed is not chosen again for the same goal
     atomic_ticks: int = 3  # at most this many ticks to finish an atomic phase before a switch
     reflex: bool = True  # close the gripper when an object is between the pads (while exploring)
@@ -158,6 +163,7 @@ class Executive:
         self.shown_xy: list[np.ndarray] = []
         self._reach_cache: dict[tuple[float, float, float], bool] = {}
         self._holding_shown = False
+        self._nobody_since = -1  # tick since which no human has been in view (-1: someone is)
         self.stats = {"ticks": 0, "errors": 0, "successes": 0, "failures": 0, "aborted": 0}
 
     # --- helpers ----------------------------------------------------------------------
@@ -210,8 +216,10 @@ class Executive:
                 params["track_id"] = o.track_id
         elif obj == "assembled_piece" and not (skill == "put_object_in" and obs.holding):
             place = params.get("place")
+            showing = skill == "show_object"
             if place is None and "human" not in params:
                 place = self._served_place(obs)  # a bare sub-goal (G11): the place of the goal it serves
+                showing = place == ""  # it serves a show (G6): take a piece not shown yet
             pieces = obs.objects("assembled_piece")
             pieces = [o for o in pieces if self._reachable(o)] or pieces
             if place == "storage_area":  # to be stored: never one that already is
@@ -222,7 +230,7 @@ class Executive:
                 pref = [o for o in pieces if in_area(obs, o) == "storage_area"] or pieces
                 if place:
                     params["avoid_areas"] = [place]
-                if skill == "show_object":  # one not shown yet to the humans in view, if any
+                if showing:  # one not shown yet to the humans in view, if any
                     pref = [o for o in pref if not self._was_shown(o)] or pref
             if pref:
                 params["track_id"] = pref[0].track_id
@@ -398,6 +406,7 @@ class Executive:
         self._prev = None
         self.shown_xy = []
         self._holding_shown = False
+        self._nobody_since = -1
 
     def safe_action(self, obs: Observation) -> Action:
         return Action(arm=self.kin.ready.copy(), speed=self.cfg.skills.speed, gripper=None)
@@ -470,7 +479,11 @@ class Executive:
         if self._holding_shown and not obs.holding:  # the shown piece was put back here
             self.shown_xy.append(np.asarray(obs.tool[:2], dtype=float).copy())
             self._holding_shown = False
-        if not (obs.percept and obs.percept.humans):
+        if obs.percept and obs.percept.humans:
+            self._nobody_since = -1
+        elif self._nobody_since < 0:
+            self._nobody_since = obs.tick
+        elif obs.tick - self._nobody_since >= self.cfg.forget_shown_after:
             self.shown_xy = []  # a new visitor has seen nothing
 
         if cur is not None and cur.goal in achieved:

@@ -199,6 +199,14 @@ def test_the_next_piece_shown_is_another_stored_one(kin):
     ex.shown_xy.append(np.array(obs.objects("assembled_piece")[1].position[:2]))
     _, params = ex._bind("show_object", {"object": "assembled_piece", "human": "verifier"}, obs)
     assert params["track_id"] == first.track_id
+    # the bare sub-goal G11 (assembled piece in the gripper) serving a show takes an unshown one
+    ex.shown_xy = [np.array(first.position[:2])]
+    ex._served_place = lambda obs: ""  # the most activated goal it serves is a show (G6)
+    _, params = ex._bind("grasp_object", {"object": "assembled_piece"}, obs)
+    assert params["track_id"] == obs.objects("assembled_piece")[1].track_id
+    ex._served_place = lambda obs: "basket"  # serving the collector: the first stored piece
+    _, params = ex._bind("grasp_object", {"object": "assembled_piece"}, obs)
+    assert params["track_id"] == first.track_id
 
 
 def test_show_object_is_atomic_while_raising_and_presenting(kin):
