@@ -11,6 +11,8 @@ Variants (alternated, --rounds times each, so machine load hits them alike):
   ``cull_unseen=false``: one floor body, drawn in both frames);
 - ``after``: the defaults;
 - ``physics60``: the defaults with physics at 60 Hz (a candidate, docs/performance.md);
+- ``drawn`` / ``drawn60``: the defaults (at 120 / 60 Hz) with the table and the wall rasterised
+  instead of filled in as backdrops (``fill_backdrops=false``: session 3's rendering, same frames);
 - ``base``: the whole code base at git revision ``--base`` (default: the start of session 3,
   before the head-first overlap, the undrawn collision floor, the faster IK and the ordered
   command/ack handling), exported with ``git archive`` to a temporary directory and run there
@@ -43,6 +45,8 @@ VARIANTS: dict[str, list[str]] = {
     "after": [],
     "base": [],  # another revision's code (run_base)
     "physics60": ["physics_hz=60"],  # a candidate: half the physics steps (not the default)
+    "drawn": ["fill_backdrops=false"],  # session 3's rendering: the table and the wall rasterised
+    "drawn60": ["physics_hz=60", "fill_backdrops=false"],
 }
 BASE_REV = "c681f09"  # main at the start of session 3
 ROW = re.compile(r"^(CPU ms/tick \S+|real-time factor, with start-up|real-time factor, after tick 0|"
