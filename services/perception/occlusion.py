@@ -6,8 +6,9 @@ projection is more than ``occlusion_margin`` shorter than the object's own depth
 table shows there instead, it is gone and its track ages out as usual. The object held by
 the primary gripper is carried with the gripper tip (so a piece released over the storage
 area is in storage at once, even while the hand still hides it). A single-instance region
-(storage area, assembly area, basket) that shows less than ``region_keep`` of its
-remembered area while part of its remembered hull is covered keeps its remembered extent.
+(storage area, assembly area, basket) keeps its remembered extent while part of its
+remembered hull is covered and what shows of it lies within that extent (or shows less
+than ``region_keep`` of its remembered area).
 
 A frame too dark to tell colours apart (the light estimate below ``keep_in_dark_below``) is
 no evidence that a remembered object is gone: it is kept as long as the depth image still
@@ -45,6 +46,13 @@ def covered(cam: CameraModel, depth: np.ndarray, pos: np.ndarray, margin: float)
     return m is not None and m[0] < m[1] - margin
 
 
+def _extent_within(a: SceneObject, b: SceneObject, tol: float) -> bool:
+    """True if the xy extent of ``a`` (centre +- half its size) lies within that of ``b`` + ``tol``."""
+    lo_a, hi_a = a.position[:2] - a.size[:2] / 2, a.position[:2] + a.size[:2] / 2
+    lo_b, hi_b = b.position[:2] - b.size[:2] / 2 - tol, b.position[:2] + b.size[:2] / 2 + tol
+    return bool(np.all(lo_a >= lo_b) and np.all(hi_a <= hi_b))
+
+
 def still_there(cam: CameraModel, depth: np.ndarray, pos: np.ndarray, margin: float) -> bool:
     """True if the depth at ``pos`` is at its height or nearer (the object or a cover), not the table."""
     m = depth_at(cam, depth, pos)
@@ -60,7 +68,15 @@ class SceneMemory:
 
     def regions_fix(self, scene: list[SceneObject], cam: CameraModel, z: np.ndarray, table_z: float,
                     singles: set[str]) -> list[SceneObject]:
-        """Replace partly hidden single-instance regions by their remembered extent."""
+        """Replace partly hidden single-instance regions by their remembered extent.
+
+        A region is furniture: while part of its remembered hull is covered (the arm, pieces
+        on it) and what shows of it lies within its remembered extent, the remembered extent
+        is used and kept. It is re-learned when it shows uncovered, or larger than remembered,
+        or somewhere else. (Session 3 re-learned it whenever it had shrunk by less than
+        ``region_keep`` in one frame: an arm covering it bit by bit ratcheted it down to half
+        its size, and pieces on it fell out of it.)
+        """
         out = []
         present = {o.cls: o for o in scene if o.cls in singles}
         for o in scene:
@@ -69,10 +85,12 @@ class SceneMemory:
         for cls in singles:
             cur, old = present.get(cls), self.regions.get(cls)
             use = cur
-            shrunk = old is not None and (cur is None or cur.blob.area < self.region_keep * old.blob.area)
-            if shrunk and self._hull_covered(old, z, table_z):
-                use = copy.copy(old)
-                use.pixels = 0 if cur is None else cur.pixels
+            if old is not None and self._hull_covered(old, z, table_z):
+                shrunk = cur is None or cur.blob.area < self.region_keep * old.blob.area
+                part = cur is not None and _extent_within(cur, old, 0.015) and not _extent_within(old, cur, 0.005)
+                if shrunk or part:
+                    use = copy.copy(old)
+                    use.pixels = 0 if cur is None else cur.pixels
             if use is not None:
                 out.append(use)
                 if use is cur:

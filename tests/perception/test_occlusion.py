@@ -84,3 +84,24 @@ def test_piece_released_over_storage_is_stored_while_the_hand_hides_it(tmp_path:
     assert pc2.scalars["holding"] == 0.0
     assert pc2.scalars["in_storage"] == 1.0 and pc2.scalars["pieces_in_storage"] == 1.0
     assert pc2.scalars["assembled"] == 0.0
+
+
+def test_an_area_covered_bit_by_bit_keeps_its_extent_and_its_pieces(tmp_path: Path) -> None:
+    """The arm sliding over the storage area a few cm a frame: the area keeps its whole
+    extent (it was re-learned at each small shrink, down to half its size) and the piece
+    near its edge stays in it."""
+    core = PerceptionCore(Config())
+    sizes, stored = [], []
+    for k, cover in enumerate((0.0, 0.01, 0.02, 0.03, 0.04, 0.05, 0.06)):
+        with World(tmp_path) as w:
+            w.area("storage_area", 0.55, -0.35)
+            w.assembled(0.62, -0.35)  # 3 cm inside the area's +x edge
+            if cover:  # an arm link 20 cm up hiding the strip x < 0.45 + cover of the area
+                cx, cy = _over(0.45 + cover / 2, -0.35, 0.20)
+                w.box("box", (cover / 2 + 0.01, 0.12, 0.02), (cx, cy, TABLE_Z + 0.20), rgb=ARM_RGB, truth=False)
+            pc, _ = perceive(w, core=core, k=k, head=False)
+        area = next(o for o in pc.objects if o.cls == "storage_area")
+        sizes.append(area.size[0])
+        stored.append(pc.scalars["pieces_in_storage"])
+    assert min(sizes) > 0.9 * sizes[0], sizes
+    assert stored == [1.0] * len(stored), stored
