@@ -22,7 +22,9 @@ manages virtual goals (sections 3.2 and 4.2):
   moved towards the error seen each time the goal is reached, fading slowly with time. The
   largest interest is the internal scalar ``virtual_error``; a drive that reads
   ``max(prediction_error, virtual_error)`` (experiments/bootstrap/drives.yaml) stays active
-  until the goal is mastered.
+  until the goal is mastered; ``min_interest`` keeps it from fading below a level before the
+  goal is retired or dropped (the world model may predict an effect long before the robot
+  reproduces it consistently).
 * retirement: once it is reached consistently (``retire_reaches`` rising edges of its
   predicate within the last ``retire_window`` steps) while the world model predicts the
   effect (the mean error at its last ``retire_reaches`` reaches below ``retire_error``), it
@@ -53,6 +55,7 @@ from motive.expr import ExprError, compile_expr
 from motive.messages import PerceivedObject, Percept, WorldModelError
 from motive.messages.ltm import Goal
 
+HELD_NEVER = 1000  # since_holding when the gripper never held anything
 ABANDONED = "[abandoned]"  # in the doc of a virtual goal dropped without being mastered
 
 
@@ -69,12 +72,17 @@ def _default_effects() -> list[EffectSpec]:
         EffectSpec(
             name="push",
             # an object moved more than 2 cm while the gripper was near it (within 15 cm at
-            # the percept before: at 1 percept/s the moment of contact itself is rarely seen)
-            when="objects_moved > 0.02 and moved_gripper_distance < 0.15",
+            # the percept before: at 1 percept/s the moment of contact itself is rarely seen),
+            # and not a piece the gripper let go of: the holding sensor was off at this percept
+            # and the two before (``since_holding``). A released piece drops by centimetres with
+            # the arm still, and its blob shifts as the arm uncovers it; counted as pushes,
+            # those taught the push model that speed 0 is best
+            when="objects_moved > 0.02 and moved_gripper_distance < 0.15 and since_holding > 2",
             # the point to reach again: an object pushed (moved near the gripper, not carried
-            # by it); Fig. 7-left is the utility model the executive learns for it over
-            # distance and gripper speed, practised on the object first pushed
-            region=["objects_moved > 0.02", "moved_gripper_distance < 0.15", "holding < 0.5"],
+            # by it, not let go of); Fig. 7-left is the utility model the executive learns for
+            # it over distance and gripper speed, practised on the object first pushed
+            region=["objects_moved > 0.02", "moved_gripper_distance < 0.15", "holding < 0.5",
+                    "since_holding > 2"],
             target={"object": "{moved_class}", "effect": "push"},
         ),
         EffectSpec(
@@ -112,6 +120,13 @@ class EffectanceConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True)
     # it happens again unpredicted
     recreate_abandoned_after: int = -1
     interest_half_life: float = 150.0
+    # the interest of a virtual goal does not fall below this until it is retired or dropped
+    # (0 = no floor): 4.2, "the drive is fulfilled if the robot consistently achieves the
+    # virtual goal"; the world model may predict the effect well before the utility model
+    # reaches it consistently (measured, seed 3: a push goal made with error 0.40, reached
+    # twice with errors ~0.1, faded to an effectance drive of 0.2 against novelty's 0.6 and was
+    # practised 17 times in 150 steps, then dropped)
+    min_interest: float = 0.0
     # a virtual goal not reached for this many steps (since it was made or last reached) is
     # dropped as not learnable now: retired in LTM with "[abandoned]" in its doc, not mastered
     # (0 = never)
@@ -254,7 +269,7 @@ class Effectance:
                 created_tick=tick,
                 doc=f"unpredicted {spec.name} effect at tick {tick} (prediction error {error:.3g})",
             )
-            self.active[gid] = VirtualGoalState(goal, interest=error, progress=tick)
+            self.active[gid] = VirtualGoalState(goal, interest=max(error, self.cfg.min_interest), progress=tick)
             return goal
         return None
 
@@ -282,6 +297,7 @@ class Effectance:
                 st.errors.append(e)
                 st.interest += self.cfg.interest_rate * (e - st.interest)
             st.pending = still
+            st.interest = max(st.interest, self.cfg.min_interest)
             while st.reaches and st.reaches[0] <= tick - w:
                 st.reaches.popleft()
                 st.errors.popleft()
@@ -321,7 +337,10 @@ class ObjectMotion:
     object that jumped a new id) to the nearest previous object of the same class.
     focus_class, focus_moved (m), objects_moved (m, the largest move), moved_class (its
     class), moved_gripper_distance (m, from the gripper to that object before it moved) and
-    near_class (the class of the object nearest to the gripper now, '' if none).
+    near_class (the class of the object nearest to the gripper now, '' if none) and
+    since_holding (percepts since the holding sensor was last on: 0 = on now, 1000 if never;
+    a piece the gripper lets go of moves by itself for a percept or two: it drops, and its
+    blob shifts as the arm uncovers it).
     """
 
     # things the gripper acts on (areas and the basket are places, not objects)
@@ -330,6 +349,7 @@ class ObjectMotion:
     def __init__(self, side: str = "right") -> None:
         self.side = side
         self._prev: list[PerceivedObject] = []
+        self._since_held = HELD_NEVER  # percepts since the holding sensor was last on
 
     def _match(self, o: PerceivedObject) -> PerceivedObject | None:
         same = [q for q in self._prev if q.track_id == o.track_id and len(q.position) == len(o.position)]
@@ -347,6 +367,10 @@ class ObjectMotion:
             if q is not None:
                 moved[o.track_id] = (math.dist(q.position, o.position), q)
         self._prev = list(p.objects)
+        if p.scalars.get("holding", 0.0) > 0.5:
+            self._since_held = 0
+        else:
+            self._since_held = min(HELD_NEVER, self._since_held + 1)
         focus = next((o for o in p.objects if o.track_id == p.focus), None)
         big = max(
             ((d, tid, q) for tid, (d, q) in moved.items()), key=lambda x: (x[0], -x[1]),
@@ -359,6 +383,7 @@ class ObjectMotion:
             "moved_class": "",
             "moved_gripper_distance": 1e3,
             "near_class": "",
+            "since_holding": float(self._since_held),
         }
         near = [(float(o.distance[self.side]), o.track_id, o.cls) for o in p.objects
                 if self.side in o.distance and o.cls in self.near_classes]

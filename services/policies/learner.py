@@ -30,6 +30,7 @@ candidate is reachable, the arm goes back to the ready pose, which uncovers the 
 from __future__ import annotations
 
 import random
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -69,6 +70,11 @@ class UtilityLearner:
         self.ranges = ([ex.x_range[0] - 0.1, ex.x_range[1] + 0.1], [ex.y_range[0] - 0.1, ex.y_range[1] + 0.1])
         self.mover = Skill(kin, cfg.skills, {})  # the skills' motions (fine straight steps near objects)
         self._fix: tuple[np.ndarray, list[float], str] | None = None
+        # the tool's last positions under this learner: when it moved less than `unstick_step`
+        # in `still_ticks` ticks, only moves of at least `unstick_step` are chosen
+        self.still_ticks = 4
+        self.unstick_step = 0.03  # m
+        self._recent: deque[tuple[int, np.ndarray]] = deque(maxlen=self.still_ticks + 1)
 
     def _object(self, obs: Observation):
         if self.cls:
@@ -137,6 +143,19 @@ class UtilityLearner:
         order += [int(i) for i in np.argsort(-self.um.value(np.array([p[0] for p in preds]),
                                                             np.array([p[1] for p in preds])))]
         order = [k for k in dict.fromkeys(order) if not pushes_outward(obs, cands[k], tuple(self.centre))]
+        # standing still does not reach the goal: a model that rates "slow" high (a grasp) may
+        # rate creeping in place above every move (measured, seed 3: the tool stayed within
+        # 1-10 mm/s for 60 ticks 4 cm from the brick, U 0.35). When it moved less than
+        # `unstick_step` in the last `still_ticks` ticks, the best-rated move of at least
+        # `unstick_step` is taken instead
+        if self._recent.maxlen != self.still_ticks + 1:
+            self._recent = deque(self._recent, maxlen=self.still_ticks + 1)
+        self._recent.append((obs.tick, obs.tool.copy()))
+        recent = [p for t, p in self._recent if t >= obs.tick - self.still_ticks]  # this learner's own ticks
+        if (len(recent) == self.still_ticks + 1
+                and max(float(np.linalg.norm(p - obs.tool)) for p in recent) < self.unstick_step):
+            moving = [k for k in order if preds[k][1] >= self.unstick_step]
+            order = moving or order
         for k in order[: self.max_ik]:  # bounded: a failing IK costs tens of ms
             t = cands[k]
             # near the objects a straight (fine) step, as the skills make it: a position-mode

@@ -6,7 +6,7 @@ from motive.messages import PerceivedObject, Percept, WorldModelError
 from services.motivation.effectance import Effectance, EffectanceConfig, ObjectMotion
 
 PUSH = {"objects_moved": 0.05, "moved_gripper_distance": 0.02, "moved_class": "orange_brick",
-        "focus_class": "box", "near_class": "orange_brick", "holding": 0.0}
+        "focus_class": "box", "near_class": "orange_brick", "holding": 0.0, "since_holding": 1000.0}
 
 
 def wm(tick: int, e: float) -> WorldModelError:
@@ -25,7 +25,8 @@ def reach_often(eff: Effectance, gid: str, reach_error: float, other_error: floa
 def test_reaches_the_world_model_did_not_predict_keep_the_goal():
     eff = Effectance(EffectanceConfig(retire_reaches=5))
     g = eff.detect(1, PUSH, None, 0.9)
-    assert g is not None and g.predicate == "(objects_moved > 0.02) and (moved_gripper_distance < 0.15) and (holding < 0.5)"
+    assert g is not None and g.predicate == ("(objects_moved > 0.02) and (moved_gripper_distance < 0.15) and (holding < 0.5)"
+                                  " and (since_holding > 2)")
     # reached 14 times, but each push surprised the world model (the steps between did not)
     assert reach_often(eff, g.id, reach_error=0.8, other_error=0.0) == []
     assert g.id in eff.active and eff.virtual_error() > 0.5
@@ -97,3 +98,51 @@ def test_an_abandoned_goal_is_made_again_sooner_than_a_mastered_one():
     assert reach_often(eff, g2.id, reach_error=0.05, other_error=0.9) == [g2.id]
     assert eff.detect(60, PUSH, None, 0.9) is None
     assert eff.detect(140, PUSH, None, 0.9) is not None
+
+
+def test_an_object_the_gripper_just_let_go_of_is_not_a_push():
+    """A piece the gripper lets go of drops by centimetres with the arm still, and its blob
+    shifts as the arm uncovers it: the robot's own gripper did that, not a push."""
+    def obj(x):
+        return PerceivedObject(track_id=1, cls="green_brick", position=[x, 0.0, -0.16], size=[0.04, 0.04, 0.04],
+                               distance={"right": 0.03}, angle={"right": 0.0}, pixels=100)
+
+    def percept(t, x, holding=0.0, between=0.0):
+        return Percept(tick=t, stamp=float(t), scalars={"holding": holding, "object_between_pads": between},
+                       objects=[obj(x)], humans=[])
+
+    om = ObjectMotion("right")
+    assert om.step(percept(0, 0.60))["since_holding"] == 1000.0  # never held anything
+    # held at 1, let go at 2: the piece lands 3 cm away (percepts 2 and 3), the arm uncovers it (4)
+    seen = [om.step(p) for p in (percept(1, 0.60, holding=1.0, between=1.0), percept(2, 0.63, between=1.0),
+                                 percept(3, 0.66), percept(4, 0.69), percept(5, 0.72, between=1.0))]
+    assert [s["since_holding"] for s in seen] == [0.0, 1.0, 2.0, 3.0, 4.0]
+    eff = Effectance(EffectanceConfig())
+    goals = [eff.detect(t, {**PUSH, **s}, None, 0.9) for t, s in enumerate(seen[:3], start=1)]
+    assert goals == [None] * 3, goals
+    # three percepts after the gripper held something, a move near it is a push (also one that
+    # drags an object between the open pads: the arm moved it)
+    g = eff.detect(4, {**PUSH, **seen[3]}, None, 0.9)
+    assert g is not None and g.name.startswith("virtual_push")
+
+
+def test_an_unmastered_goal_keeps_its_minimum_interest_until_retired_or_dropped():
+    """min_interest: the effectance drive stays up while the robot does not reach the goal
+    consistently, also once the world model predicts the effect at the reaches."""
+    eff = Effectance(EffectanceConfig(min_interest=0.45, retire_reaches=5, retire_window=50, abandon_after=40))
+    g = eff.detect(1, PUSH, None, 0.35)
+    assert eff.virtual_error() == 0.45  # made with a small surprise: still the floor
+    for t in range(2, 40):
+        eff.on_error(wm(t, 0.02))  # predicted reaches, but only two of them
+        eff.update(t, {g.id} if t in (10, 20) else set(), 0.02)
+    assert g.id in eff.active and abs(eff.virtual_error() - 0.45) < 1e-9
+    no_floor = Effectance(EffectanceConfig(retire_reaches=5, retire_window=50, abandon_after=40))
+    g2 = no_floor.detect(1, PUSH, None, 0.35)
+    for t in range(2, 40):
+        no_floor.on_error(wm(t, 0.02))
+        no_floor.update(t, {g2.id} if t in (10, 20) else set(), 0.02)
+    assert no_floor.virtual_error() < 0.25  # it faded: the drive would lose to novelty
+    # dropped when never reached again: the floor ends with the goal
+    for t in range(40, 70):
+        eff.update(t, set(), 0.0)
+    assert not eff.active and eff.virtual_error() == 0.0

@@ -211,7 +211,8 @@ def test_virtual_goal_created_on_an_unpredicted_push_and_retired_once_mastered()
     vid = created[0].goal_id
     vg = m.graph.goals[vid].goal
     assert vg.origin == "virtual" and vg.created_tick == 1
-    assert vg.predicate == "(objects_moved > 0.02) and (moved_gripper_distance < 0.15) and (holding < 0.5)"
+    assert vg.predicate == ("(objects_moved > 0.02) and (moved_gripper_distance < 0.15) and (holding < 0.5)"
+                            " and (since_holding > 2)")
     assert vg.target == {"object": "orange_brick", "effect": "push"}
     assert ("effectance", vid) in m.graph.edges
     assert any(getattr(op, "goal", None) == vg for op in res.writes)
@@ -295,7 +296,7 @@ def test_a_retired_point_is_not_made_a_virtual_goal_again_at_once():
 
     eff = Effectance(EffectanceConfig(retire_reaches=1, recreate_after=10))
     env = {"objects_moved": 0.05, "moved_gripper_distance": 0.02, "moved_class": "box",
-           "focus_class": "box", "holding": 0.0}
+           "focus_class": "box", "holding": 0.0, "since_holding": 1000.0}
     g = eff.detect(1, env, None, 0.9)
     assert g is not None
     assert eff.update(2, {g.id}, 0.01) == []  # the reach's own error has not arrived yet

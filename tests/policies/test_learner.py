@@ -52,3 +52,39 @@ def test_a_grasp_learner_opens_fingers_left_closed(kin):
     assert not obs.gripper_open
     res = lr.step(obs, False, None)
     assert res.action.gripper == "open"
+
+
+def _stall(kin, still_ticks: int) -> list[float]:
+    """Tool speeds of a grasp learner whose model rates standing still above every move."""
+    lr = UtilityLearner(kin, "V1", _goal("grasp"), ExecutiveConfig(), seed=2)
+    lr.still_ticks = still_ticks
+    for _ in range(200):  # slow is good, anything moving is not: a model that says "stay"
+        lr.um.add_sample(0.05, 0.0, 1.0)
+        lr.um.add_sample(0.05, 0.10, 0.0)
+        lr.um.add_sample(0.02, 0.05, 0.0)
+    lr.um.train(steps=400)
+    assert lr.um.value(0.05, 0.0)[0] > lr.um.value(0.02, 0.05)[0] + 0.3
+    lr.um.train = lambda steps=20, batch=32: 0.0  # keep that model while it acts
+    lr.um._rng.random = lambda: 1.0  # no random exploration: the model decides
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+    # the tool 4 cm beside and 5 cm above the brick's top: points over the brick are near it
+    w.q = kin.ik((0.70, -0.16, TABLE_Z + 0.05 + 0.05), seed=w.q).q
+    w.tool = kin.fk(w.q)[0]
+    w.prev_tool = w.tool.copy()
+    obs = w.observe()
+    speeds = []
+    for _ in range(24):
+        res = lr.step(obs, False, None)
+        obs = w.advance(res.action)
+        speeds.append(obs.tool_speed)
+    return speeds
+
+
+def test_a_learner_that_stands_still_moves_on(kin):
+    """Standing still reaches nothing: when the tool moved less than unstick_step in
+    still_ticks ticks, the best-rated move of at least unstick_step is taken (measured
+    before: 60 ticks creeping in place 4 cm from the brick)."""
+    stuck = _stall(kin, still_ticks=10**6)
+    assert max(stuck[6:]) < 0.03, stuck  # the model alone keeps the arm creeping in place
+    moving = _stall(kin, still_ticks=4)
+    assert sum(v >= 0.03 for v in moving[6:]) >= 2, moving
