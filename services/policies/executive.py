@@ -257,18 +257,21 @@ class Executive:
 
     def _served_place(self, obs: Observation) -> str | None:
         """The place of the most activated goal of the selected drive that moves an assembled
-        piece somewhere (storage, basket) or shows it (''); None when there is none."""
+        piece somewhere (storage, basket) or shows it (''), available ones first; None when
+        there is none."""
         mot, kn = obs.motivation, self.knowledge
         if mot is None or kn is None:
             return None
-        best, best_a = None, -1.0
+        best, best_a = None, (False, -1.0)
         for ga in mot.goals:
             g = kn.goal(ga.goal_id)
             if (ga.drive != mot.selected_drive or g is None or g.target.get("object") != "assembled_piece"
                     or not ({"place", "human"} & set(g.target))):
                 continue
-            if ga.activation > best_a:
-                best, best_a = g, ga.activation
+            # an available goal first: G5 (basket) and G6 (show) share the human drive's
+            # activation, and the one whose operator is there is the one served
+            if (ga.available, ga.activation) > best_a:
+                best, best_a = g, (ga.available, ga.activation)
         return None if best is None else best.target.get("place", "")
 
     def _reachable(self, o: Any) -> bool:

@@ -271,3 +271,29 @@ def test_sight_guided_skills_fail_in_the_dark_and_asking_does_not(kin):
     assert ask.step(w.observe()).result == "running"  # speech needs no light
     w.light = CFG.min_light + 0.05
     assert run_skill(w, make(kin, "grasp_object", {"object": "green_brick"}))[-1].result == "success"
+
+
+def test_the_sub_goal_serves_the_available_goal_of_its_drive(kin):
+    """G5 (basket) and G6 (show) share the human drive's activation; with only the verifier
+    there, G11 serves the show (it took G5's place and re-showed the same piece)."""
+    from types import SimpleNamespace
+
+    from motive.messages import GoalActivation, MotivationState
+    from motive.messages.ltm import Goal
+    from services.policies.executive import Executive, ExecutiveConfig
+
+    goals = {
+        "G5": Goal(id="G5", name="in_basket", predicate="x > 0", target={"object": "assembled_piece", "place": "basket"}),
+        "G6": Goal(id="G6", name="shown", predicate="x > 0", target={"object": "assembled_piece", "human": "verifier"}),
+    }
+    ex = Executive(ExecutiveConfig(), kin, SimpleNamespace(goal=goals.get), None)
+
+    def served(g5_available: bool, g6_available: bool):
+        mot = MotivationState(tick=0, drives=[], selected_goal="G11", selected_drive="human", reason="", goals=[
+            GoalActivation(goal_id="G5", activation=0.95, available=g5_available, drive="human"),
+            GoalActivation(goal_id="G6", activation=0.95, available=g6_available, drive="human"),
+        ])
+        return ex._served_place(SimpleNamespace(motivation=mot))
+
+    assert served(False, True) == ""  # the verifier is there: a show
+    assert served(True, False) == "basket"  # the collector is there
