@@ -117,6 +117,26 @@ def _kth(a: np.ndarray, q: float) -> float:
     return float(np.partition(a, k)[k])
 
 
+def _near_largest(ys: np.ndarray, xs: np.ndarray, lab: np.ndarray, n: int, min_pixels: int) -> np.ndarray:
+    """Per component label: True if it has ``min_pixels`` and its centroid lies within the
+    largest component's bounding box grown by that box's larger side on every side (the
+    parts of one region cut apart by the arm lie there; a patch of the same colour across
+    the table, e.g. the shaded side of an orange brick for the brown basket, does not)."""
+    sizes = np.bincount(lab, minlength=n)
+    sizes[0] = 0
+    ok = sizes >= min_pixels
+    if not ok.any():
+        return ok
+    main = int(np.argmax(sizes))
+    m = lab == main
+    y0, y1, x0, x1 = ys[m].min(), ys[m].max(), xs[m].min(), xs[m].max()
+    grow = max(y1 - y0, x1 - x0) + 1
+    cy = np.bincount(lab, weights=ys, minlength=n) / np.maximum(sizes, 1)
+    cx = np.bincount(lab, weights=xs, minlength=n) / np.maximum(sizes, 1)
+    near = (cy >= y0 - grow) & (cy <= y1 + grow) & (cx >= x0 - grow) & (cx <= x1 + grow)
+    return ok & near
+
+
 class Segmenter:
     """One binary mask per palette class from its HSV window (``cv2.inRange``, vectorized)."""
 
@@ -236,9 +256,8 @@ class ObjectDetector:
             xs += bx
             keep = valid[ys, xs]
             ys, xs, lab = ys[keep], xs[keep], lab[keep]
-            if c.single:  # one instance: every component big enough is part of it
-                sizes = np.bincount(lab, minlength=n)
-                lab = np.where(sizes[lab] >= c.min_pixels, 1, 0)
+            if c.single:  # one instance: the big components near the largest one are part of it
+                lab = np.where(_near_largest(ys, xs, lab, n, c.min_pixels)[lab], 1, 0)
                 ys, xs, lab = ys[lab > 0], xs[lab > 0], lab[lab > 0]
             order = np.argsort(lab, kind="stable")
             ys, xs, lab = ys[order], xs[order], lab[order]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
@@ -120,3 +121,20 @@ def test_piece_in_gripper_remembered_through_occlusion(tmp_path: Path, what: str
         assert s["assembled"] == 0.0
     held = [o for o in pc2.objects if o.distance["right"] < 0.05]
     assert held and pc2.focus != held[0].track_id  # the held piece is not the focus
+
+
+def test_a_single_region_joins_its_split_parts_but_not_a_far_patch_of_its_colour() -> None:
+    """The basket is one region: the parts the arm cuts apart join it, a same-coloured patch
+    across the table (the shaded side of an orange brick) does not stretch it to 70 cm."""
+    from services.perception.objects import _near_largest
+
+    mask = np.zeros((240, 320), np.uint8)
+    mask[120:170, 70:100] = 1  # the basket, cut by the arm at x = 100..105
+    mask[120:170, 105:125] = 1
+    mask[175:185, 240:250] = 1  # a 100-pixel patch of basket brown far to the right
+    n, cc = cv2.connectedComponents(mask, connectivity=8)
+    ys, xs = np.nonzero(mask)
+    lab = cc[ys, xs]
+    keep = _near_largest(ys, xs, lab, n, min_pixels=40)
+    kept = {int(cc[y, x]) for y, x in ((130, 80), (130, 110), (180, 245)) if keep[cc[y, x]]}
+    assert kept == {int(cc[130, 80]), int(cc[130, 110])}
