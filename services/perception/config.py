@@ -136,6 +136,9 @@ class Config(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     keep_occluded: bool = True  # keep objects hidden by the arm (and the held one) in the scene
     occlusion_margin: float = 0.03  # m, something this much nearer than an object hides it
     region_keep: float = 0.8  # a partly hidden region showing less than this of its area keeps its extent
+    # what covers a region is the arm: higher over the table than any piece on it (an assembled
+    # piece is 8 cm); pieces standing in a removed basket's place kept it perceived forever
+    region_cover_above: float = 0.10  # m
     # below this light estimate a frame cannot tell colours apart (docs/perception.md, "Darkness
     # costs sight": brick recall 0.84 at 0.20, 0.39 at 0.15): remembered objects that depth
     # still shows in place are kept instead of being dropped as unseen. 0 turns it off

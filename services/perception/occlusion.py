@@ -7,8 +7,9 @@ table shows there instead, it is gone and its track ages out as usual. The objec
 the primary gripper is carried with the gripper tip (so a piece released over the storage
 area is in storage at once, even while the hand still hides it). A single-instance region
 (storage area, assembly area, basket) keeps its remembered extent while part of its
-remembered hull is covered and what shows of it lies within that extent (or shows less
-than ``region_keep`` of its remembered area).
+remembered hull is covered (by something higher over the table than a piece: the arm) and
+what shows of it lies within that extent (or shows less than ``region_keep`` of its
+remembered area).
 
 A frame too dark to tell colours apart (the light estimate below ``keep_in_dark_below``) is
 no evidence that a remembered object is gone: it is kept as long as the depth image still
@@ -60,9 +61,10 @@ def still_there(cam: CameraModel, depth: np.ndarray, pos: np.ndarray, margin: fl
 
 
 class SceneMemory:
-    def __init__(self, margin: float = 0.03, region_keep: float = 0.8) -> None:
+    def __init__(self, margin: float = 0.03, region_keep: float = 0.8, cover_above: float = 0.10) -> None:
         self.margin = margin
         self.region_keep = region_keep
+        self.cover_above = cover_above  # a region is covered by what is this high over the table
         self.objects: dict[int, SceneObject] = {}
         self.regions: dict[str, SceneObject] = {}
 
@@ -108,7 +110,7 @@ class SceneMemory:
             return False
         mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
         cv2.fillConvexPoly(mask, hull.reshape(-1, 2) - [x0, y0], 1)
-        above = (z[y0:y1, x0:x1] > table_z + self.margin) & (mask > 0)
+        above = (z[y0:y1, x0:x1] > table_z + self.cover_above) & (mask > 0)
         return bool(above.sum() > 0.05 * max(1, mask.sum()))
 
     def carry(self, scene: list[SceneObject], tracker: Tracker, cam: CameraModel, depth: np.ndarray,

@@ -138,7 +138,7 @@ class PerceptionCore:
         self.tracker = Tracker(cfg.tracking)
         self.attention = Attention(cfg.attention)
         self.grasp = GraspMemory(cfg.held_radius)
-        self.memory = SceneMemory(cfg.occlusion_margin, cfg.region_keep)
+        self.memory = SceneMemory(cfg.occlusion_margin, cfg.region_keep, cfg.region_cover_above)
         self._singles = {n for n, c in cfg.objects.classes.items() if c.single}
         self.errors: Counter[str] = Counter()
         self.counts: Counter[str] = Counter()  # how often a path was taken (head_searched_ahead)

@@ -105,3 +105,23 @@ def test_an_area_covered_bit_by_bit_keeps_its_extent_and_its_pieces(tmp_path: Pa
         stored.append(pc.scalars["pieces_in_storage"])
     assert min(sizes) > 0.9 * sizes[0], sizes
     assert stored == [1.0] * len(stored), stored
+
+
+def test_a_basket_taken_away_is_gone_though_pieces_stand_where_it_was(tmp_path: Path) -> None:
+    """Only something higher over the table than a piece (the arm) keeps a region that no
+    longer shows: pieces standing in the removed basket's place kept it forever, and every
+    brick read as in the basket."""
+    core = PerceptionCore(Config())
+    with World(tmp_path) as w:
+        floor = w.basket(0.68, 0.10)
+        w.assembled(0.68, 0.10, support=floor)
+        w.brick("green_brick", 0.70, -0.05)
+        pc0, _ = perceive(w, core=core, k=0, head=False)
+    assert pc0.scalars["basket_present"] == 1.0 and pc0.scalars["pieces_in_basket"] == 1.0
+    with World(tmp_path) as w:  # the collector took the basket; a piece and a brick stand there
+        w.assembled(0.66, 0.12)
+        w.brick("green_brick", 0.70, 0.08)
+        w.brick("green_brick", 0.70, -0.05)
+        pc1, _ = perceive(w, core=core, k=1, head=False)
+    assert pc1.scalars["basket_present"] == 0.0, [o.cls for o in pc1.objects]
+    assert pc1.scalars["bricks_on_table"] == 2.0 and pc1.scalars["pieces_in_basket"] == 0.0
