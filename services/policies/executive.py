@@ -69,6 +69,7 @@ from typing import Any
 import msgspec
 import numpy as np
 
+from motive.expr import Expr, ExprError, compile_expr
 from motive.messages import PolicyStatus, WorldModelError
 from services.policies.exploration import ExploreConfig, Explorer, NoveltyFn
 from services.policies.kinematics import ArmKinematics, IKError
@@ -162,6 +163,7 @@ class Executive:
         # show picks another stored piece (forgotten once nobody is in view)
         self.shown_xy: list[np.ndarray] = []
         self._reach_cache: dict[tuple[float, float, float], bool] = {}
+        self._exprs: dict[str, Expr] = {}  # compiled LTM context conditions
         self._holding_shown = False
         self._nobody_since = -1  # tick since which no human has been in view (-1: someone is)
         self.stats = {"ticks": 0, "errors": 0, "successes": 0, "failures": 0, "aborted": 0}
@@ -262,17 +264,33 @@ class Executive:
         mot, kn = obs.motivation, self.knowledge
         if mot is None or kn is None:
             return None
-        best, best_a = None, (False, -1.0)
+        best, best_a = None, (False, -999, -1.0)
         for ga in mot.goals:
             g = kn.goal(ga.goal_id)
             if (ga.drive != mot.selected_drive or g is None or g.target.get("object") != "assembled_piece"
                     or not ({"place", "human"} & set(g.target))):
                 continue
-            # an available goal first: G5 (basket) and G6 (show) share the human drive's
-            # activation, and the one whose operator is there is the one served
-            if (ga.available, ga.activation) > best_a:
-                best, best_a = g, (ga.available, ga.activation)
+            # an available goal first, then the one with fewer unmet contexts: G5 (basket) and
+            # G6 (show) share the human drive's activation and both wait for a piece in the
+            # gripper; the one whose operator is there has only that context unmet
+            key = (ga.available, -self._unmet_contexts(g, obs), ga.activation)
+            if key > best_a:
+                best, best_a = g, key
         return None if best is None else best.target.get("place", "")
+
+    def _unmet_contexts(self, goal: Any, obs: Observation) -> int:
+        """How many of the goal's LTM context conditions do not hold in this percept."""
+        env = obs.percept.scalars if obs.percept is not None else {}
+        n = 0
+        for c in goal.contexts:
+            try:
+                ex = self._exprs.get(c.expr)
+                if ex is None:
+                    ex = self._exprs[c.expr] = compile_expr(c.expr)
+                n += not ex.truth(env)
+            except (ExprError, KeyError):
+                n += 1
+        return n
 
     def _reachable(self, o: Any) -> bool:
         """The arm reaches the pre-grasp point over the object (gripper pointing down, either

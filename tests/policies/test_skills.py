@@ -273,27 +273,39 @@ def test_sight_guided_skills_fail_in_the_dark_and_asking_does_not(kin):
     assert run_skill(w, make(kin, "grasp_object", {"object": "green_brick"}))[-1].result == "success"
 
 
-def test_the_sub_goal_serves_the_available_goal_of_its_drive(kin):
-    """G5 (basket) and G6 (show) share the human drive's activation; with only the verifier
-    there, G11 serves the show (it took G5's place and re-showed the same piece)."""
+def test_the_sub_goal_serves_the_goal_whose_operator_is_there(kin):
+    """G5 (basket) and G6 (show) share the human drive's activation and both wait for a piece
+    in the gripper; G11 serves the one whose operator is there (it served the basket's
+    binding with the verifier there and showed the same piece again and again)."""
     from types import SimpleNamespace
 
-    from motive.messages import GoalActivation, MotivationState
-    from motive.messages.ltm import Goal
+    from motive.messages import GoalActivation, MotivationState, Percept
+    from motive.messages.ltm import ContextCondition, Goal
     from services.policies.executive import Executive, ExecutiveConfig
 
+    def ctx(*exprs):
+        return [ContextCondition(expr=e, reason=e) for e in exprs]
+
     goals = {
-        "G5": Goal(id="G5", name="in_basket", predicate="x > 0", target={"object": "assembled_piece", "place": "basket"}),
-        "G6": Goal(id="G6", name="shown", predicate="x > 0", target={"object": "assembled_piece", "human": "verifier"}),
+        "G5": Goal(id="G5", name="in_basket", predicate="x > 0", target={"object": "assembled_piece", "place": "basket"},
+                   contexts=ctx("human_present > 0.5", "collector_present > 0.5 or verifier_present < 0.5",
+                                "assembled_in_gripper > 0.5 and basket_present > 0.5")),
+        "G6": Goal(id="G6", name="shown", predicate="x > 0", target={"object": "assembled_piece", "human": "verifier"},
+                   contexts=ctx("human_present > 0.5", "verifier_present > 0.5 or collector_present < 0.5",
+                                "assembled_in_gripper > 0.5")),
     }
     ex = Executive(ExecutiveConfig(), kin, SimpleNamespace(goal=goals.get), None)
 
-    def served(g5_available: bool, g6_available: bool):
+    def served(verifier: bool, g5_available: bool = False, g6_available: bool = False):
         mot = MotivationState(tick=0, drives=[], selected_goal="G11", selected_drive="human", reason="", goals=[
             GoalActivation(goal_id="G5", activation=0.95, available=g5_available, drive="human"),
             GoalActivation(goal_id="G6", activation=0.95, available=g6_available, drive="human"),
         ])
-        return ex._served_place(SimpleNamespace(motivation=mot))
+        scalars = {"human_present": 1.0, "verifier_present": float(verifier), "collector_present": float(not verifier),
+                   "assembled_in_gripper": 0.0, "basket_present": float(not verifier)}
+        percept = Percept(tick=0, stamp=0.0, scalars=scalars, objects=[], humans=[])
+        return ex._served_place(SimpleNamespace(motivation=mot, percept=percept))
 
-    assert served(False, True) == ""  # the verifier is there: a show
-    assert served(True, False) == "basket"  # the collector is there
+    assert served(verifier=True) == ""  # the verifier is there: a show
+    assert served(verifier=False) == "basket"  # the collector is there
+    assert served(verifier=True, g5_available=True) == "basket"  # an available goal comes first
