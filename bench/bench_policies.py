@@ -58,9 +58,10 @@ class Session2IK(ArmKinematics):
 
 
 def ik_side_by_side(n: int = 60, blocks: int = 5) -> tuple[dict[str, list[float]], bool]:
-    """CPU ms per IK solve, now and session 2's, interleaved blocks on the same targets; and
-    whether both give the same joint angles (bit for bit)."""
-    kins = {"IK": ArmKinematics("right"), "IK, session 2's code": Session2IK("right")}
+    """CPU ms per IK solve, now, session 3's (the whole robot's model) and session 2's, interleaved
+    blocks on the same targets; and whether all give the same joint angles (bit for bit)."""
+    kins = {"IK": ArmKinematics("right"), "IK, whole robot model (session 3)": ArmKinematics("right", chain_only=False),
+            "IK, session 2's code": Session2IK("right", chain_only=False)}
     rng = np.random.default_rng(0)
     targets = [(rng.uniform(0.45, 0.8), rng.uniform(-0.5, 0.1), rng.uniform(-0.17, 0.1)) for _ in range(n)]
     out: dict[str, list[float]] = {k: [] for k in kins}
@@ -77,8 +78,8 @@ def ik_side_by_side(n: int = 60, blocks: int = 5) -> tuple[dict[str, list[float]
                 sols[name].append(q)
     for kin in kins.values():
         kin.close()
-    a, b = sols.values()
-    return out, a == b
+    first, *others = sols.values()
+    return out, all(o == first for o in others)
 
 
 def pct(xs: list[float], p: float) -> float:

@@ -12,11 +12,13 @@ the yaw about that axis is a parameter (0: fingers close along the base y axis).
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import re
 import tempfile
 import threading
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,6 +52,43 @@ def baxter_urdf_path() -> Path:
     raise FileNotFoundError("example-robot-data's baxter.urdf not found (pip install example-robot-data)")
 
 
+def arm_chain_urdf_path(side: str) -> Path:
+    """The Baxter URDF cut down to the kinematic chain from the base to ``<side>_gripper`` (the
+    links on that path and the joints between them, inertials kept, no visuals or collisions;
+    cached file). FK, Jacobians and IK of that chain come out bit for bit as on the whole robot
+    (the same operations along the same chain: tests/policies/test_kinematics.py), at a fraction
+    of the cost: pybullet's forward kinematics and Jacobians run over every link (12, not 56)."""
+    root = ET.fromstring(baxter_urdf_path().read_text())
+    parent_joint = {j.find("child").get("link"): j for j in root.findall("joint")}
+    keep, link = set(), f"{side}_gripper"
+    while link in parent_joint:
+        keep.add(link)
+        link = parent_joint[link].find("parent").get("link")
+    keep.add(link)
+    def off_chain(el: ET.Element) -> bool:
+        if el.tag == "link":
+            return el.get("name") not in keep
+        if el.tag == "joint":
+            return el.find("child").get("link") not in keep
+        return el.tag in ("transmission", "gazebo")
+
+    for el in list(root):
+        if off_chain(el):
+            root.remove(el)
+    for el in root.findall("link"):
+        for tag in ("visual", "collision"):
+            for e in el.findall(tag):
+                el.remove(e)
+    text = ET.tostring(root, encoding="unicode")
+    digest = hashlib.sha1(text.encode()).hexdigest()[:10]
+    out = Path(tempfile.gettempdir()) / f"motive_policies_baxter_{side}_chain_{os.getuid()}_{digest}.urdf"
+    if not out.exists():
+        tmp = out.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(text)
+        tmp.replace(out)
+    return out
+
+
 def down_quat(yaw: float = 0.0) -> tuple[float, float, float, float]:
     """Quaternion [x,y,z,w] of a tool frame whose z points down, rotated by ``yaw`` about -z."""
     q = pb.getQuaternionFromEuler((math.pi, 0.0, 0.0))
@@ -76,9 +115,13 @@ class IKResult:
 
 
 class ArmKinematics:
-    """FK/IK of one Baxter arm in a private pybullet DIRECT instance. Thread-safe."""
+    """FK/IK of one Baxter arm in a private pybullet DIRECT instance. Thread-safe.
 
-    def __init__(self, side: str = "right", tol: float = 0.01, rot_tol: float = 0.15) -> None:
+    ``chain_only`` (default): the model holds only the arm's chain (arm_chain_urdf_path), 2x
+    cheaper per IK than the whole robot and the same answers bit for bit."""
+
+    def __init__(self, side: str = "right", tol: float = 0.01, rot_tol: float = 0.15,
+                 chain_only: bool = True) -> None:
         if side not in ("left", "right"):
             raise ValueError(f"side must be left or right, not {side!r}")
         self.side = side
@@ -87,9 +130,8 @@ class ArmKinematics:
         self._lock = threading.Lock()
         self._cid = pb.connect(pb.DIRECT)
         flags = pb.URDF_USE_INERTIA_FROM_FILE
-        self._body = pb.loadURDF(
-            str(baxter_urdf_path()), useFixedBase=True, flags=flags, physicsClientId=self._cid
-        )
+        urdf = arm_chain_urdf_path(side) if chain_only else baxter_urdf_path()
+        self._body = pb.loadURDF(str(urdf), useFixedBase=True, flags=flags, physicsClientId=self._cid)
         self.joint_names = [f"{side}_{j}" for j in ARM_JOINTS]
         name_to_index: dict[str, int] = {}
         link_to_index: dict[str, int] = {}

@@ -58,3 +58,37 @@ def test_down_quat_yaw():
 
     m = np.array(pb.getMatrixFromQuaternion(down_quat(0.5))).reshape(3, 3)
     assert m[2, 2] < -0.999
+
+
+def test_the_arm_chain_model_answers_as_the_whole_robot_bit_for_bit(kin):
+    """The default model holds only the arm's chain (arm_chain_urdf_path): FK and IK (solutions,
+    residuals, failures) are those of the whole Baxter's model, bit for bit."""
+    from services.policies.kinematics import ArmKinematics
+
+    whole = ArmKinematics("right", chain_only=False)
+    chain = ArmKinematics("right")
+    try:
+        assert len(whole._movable) > len(chain._movable) == 7
+        rng = np.random.default_rng(5)
+        failures = 0
+        for i in range(40):
+            target = (rng.uniform(0.4, 0.9), rng.uniform(-0.6, 0.2), rng.uniform(-0.18, 0.15))
+            yaw = float(rng.uniform(-1.5, 1.5))
+            seed = whole.ready + rng.uniform(-0.3, 0.3, 7) if i % 2 else None
+            answers = []
+            for k in (whole, chain):
+                try:
+                    r = k.ik(target, yaw, seed=seed)
+                    answers.append((r.q.tobytes(), r.pos_error, r.rot_error))
+                except IKError as exc:
+                    answers.append(("no IK", exc.error))
+            assert answers[0] == answers[1], (i, target)
+            failures += answers[0][0] == "no IK"
+            q = whole.ready + rng.uniform(-0.5, 0.5, 7)
+            pw, ow = whole.fk(q)
+            pc, oc = chain.fk(q)
+            assert pw.tobytes() == pc.tobytes() and ow.tobytes() == oc.tobytes()
+        assert 0 < failures < 40  # both kinds of answer were compared
+    finally:
+        whole.close()
+        chain.close()
