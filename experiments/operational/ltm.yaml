@@ -21,8 +21,12 @@ drives:  # by reference; the specs (functions, coefficients) live in the motivat
 goals:
   - id: G1
     name: novel_state_achieved
-    # choice: a state whose novelty against the trajectory buffer exceeds 0.5 (internal scalar)
-    predicate: "novelty > 0.5"
+    # choice: a state whose novelty against the trajectory buffer exceeds 0.7 (internal
+    # scalar). The goal is unavailable while its predicate holds; at 0.5 it held about half
+    # the time (the novelty drive, 1 - novelty, sits at 0.3-0.5 while the robot works), so
+    # when the bricks ran out a barely active energy drive (0.1 at light 0.46) asked for
+    # light before novelty could take over (4.3.4)
+    predicate: "novelty > 0.7"
   - id: G2
     name: unmodelled_state_achieved
     # choice: an effect the world model did not predict (internal scalar prediction_error)
