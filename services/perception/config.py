@@ -142,6 +142,11 @@ class Config(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     # below this light estimate a frame cannot tell colours apart (docs/perception.md, "Darkness
     # costs sight": brick recall 0.84 at 0.20, 0.39 at 0.15): remembered objects that depth
     # still shows in place are kept instead of being dropped as unseen. 0 turns it off
+    # the stored / basket counts are the largest of the last this many frames: a piece the arm
+    # hides for a frame (missed, not kept) then seen again read as one more piece arriving,
+    # which the goals and the task drive take for a piece put there (delta(count) > 0.5).
+    # A real arrival shows at once; a piece taken out shows this many frames - 1 late.
+    count_hold_frames: int = 3
     keep_in_dark_below: float = 0.25
     objects: ObjectsConfig = msgspec.field(default_factory=ObjectsConfig)
     tracking: TrackingConfig = msgspec.field(default_factory=TrackingConfig)

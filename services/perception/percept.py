@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass, field
 
 import cv2
@@ -139,6 +139,7 @@ class PerceptionCore:
         self.attention = Attention(cfg.attention)
         self.grasp = GraspMemory(cfg.held_radius)
         self.memory = SceneMemory(cfg.occlusion_margin, cfg.region_keep, cfg.region_cover_above)
+        self._count_history: dict[str, deque[float]] = {}
         self._singles = {n for n, c in cfg.objects.classes.items() if c.single}
         self.errors: Counter[str] = Counter()
         self.counts: Counter[str] = Counter()  # how often a path was taken (head_searched_ahead)
@@ -199,6 +200,16 @@ class PerceptionCore:
                     effort = max(effort, abs(e) / lim)
         return tips, speed, min(1.0, effort)
 
+    HELD_COUNTS = ("pieces_in_storage", "pieces_in_basket")
+
+    def _hold_counts(self, s: dict[str, float]) -> None:
+        """Each of ``HELD_COUNTS`` becomes its largest value over the last frames (config)."""
+        for k in self.HELD_COUNTS:
+            h = self._count_history.setdefault(k, deque(maxlen=max(1, self.cfg.count_hold_frames)))
+            h.append(s[k])
+            s[k] = max(h)
+        s["in_storage"] = float(s["pieces_in_storage"] > 0)
+
     # --- the tick -------------------------------------------------------------
     def step(self, inp: Inputs, stale: list[str] | None = None) -> Percept:
         cfg = self.cfg
@@ -242,6 +253,7 @@ class PerceptionCore:
             self.grasp.update(holding, primary_tip, self._scene, live)
         scene = self._scene
         s = counts(scene, holding, self.grasp.held_cls)
+        self._hold_counts(s)
 
         pre = self.head_ahead
         if inp.head is not None and pre is not None and pre[0] is inp.head and pre[1] is inp.head_info:

@@ -118,10 +118,27 @@ def test_a_basket_taken_away_is_gone_though_pieces_stand_where_it_was(tmp_path: 
         w.brick("green_brick", 0.70, -0.05)
         pc0, _ = perceive(w, core=core, k=0, head=False)
     assert pc0.scalars["basket_present"] == 1.0 and pc0.scalars["pieces_in_basket"] == 1.0
-    with World(tmp_path) as w:  # the collector took the basket; a piece and a brick stand there
-        w.assembled(0.66, 0.12)
-        w.brick("green_brick", 0.70, 0.08)
-        w.brick("green_brick", 0.70, -0.05)
-        pc1, _ = perceive(w, core=core, k=1, head=False)
+    for k in (1, 2, 3):  # (the basket count holds its largest value over 3 frames)
+        with World(tmp_path) as w:  # the collector took the basket; a piece and a brick stand there
+            w.assembled(0.66, 0.12)
+            w.brick("green_brick", 0.70, 0.08)
+            w.brick("green_brick", 0.70, -0.05)
+            pc1, _ = perceive(w, core=core, k=k, head=False)
     assert pc1.scalars["basket_present"] == 0.0, [o.cls for o in pc1.objects]
     assert pc1.scalars["bricks_on_table"] == 2.0 and pc1.scalars["pieces_in_basket"] == 0.0
+
+
+def test_a_stored_piece_missed_for_a_frame_is_no_new_arrival(tmp_path: Path) -> None:
+    """The stored count is the largest of the last frames: a piece missed for one frame and
+    seen again does not read as a piece arriving (delta(pieces_in_storage) > 0.5 is G7 and
+    the task drive's satisfaction); a real arrival shows at once."""
+    core = PerceptionCore(Config())
+    seen = []
+    for k, pieces in enumerate((2, 1, 2, 3)):
+        with World(tmp_path) as w:
+            w.area("storage_area", 0.55, -0.35)
+            for i in range(pieces):
+                w.assembled(0.50 + 0.06 * i, -0.35)
+            pc, _ = perceive(w, core=core, k=k, head=False)
+        seen.append(pc.scalars["pieces_in_storage"])
+    assert seen == [2.0, 2.0, 2.0, 3.0], seen
