@@ -121,7 +121,7 @@ def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) ->
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("seed", [1, 2, 3])
 def test_bootstrap_learns_push_and_grasp_with_fig7_shapes(tmp_path: Path, seed: int) -> None:
     """Issue 8 "bootstrap learns both skills" and issue 7's Fig. 7 ranking, on utility models
     trained from the robot's own samples in the simulator (the run's LTM)."""
@@ -132,6 +132,23 @@ def test_bootstrap_learns_push_and_grasp_with_fig7_shapes(tmp_path: Path, seed: 
     assert result.complete
     summary = bootstrap_summary(result.timeline.to_data(), tmp_path / "bs")
     assert summary["push_learned"] and summary["grasp_learned"], json.dumps(summary, indent=1)
+
+
+def test_short_sweep_runs_parallel_stacks_and_the_energy_order_decides_the_light(tmp_path: Path) -> None:
+    """The CI version of Fig. 9: `motive sweep`'s runner with two stacks in parallel (each its
+    own namespace and port), cases b (c_energy > c_task) and c (c_task > c_energy) without
+    operators, 110 steps: the table, the plot and the JSON are written, and the light is
+    kept up in b and runs out in c (the robot cannot act in the dark and its task drive
+    never lets the energy drive in)."""
+    from experiments.sweep import run_sweep
+
+    run_sweep(tmp_path, steps=110, seed=2, jobs=2, cases=["b", "c"], scenarios=["none"])
+    data = json.loads((tmp_path / "sweep.json").read_text())
+    assert (tmp_path / "fig9.png").stat().st_size > 0 and (tmp_path / "table.md").exists()
+    rows = {r["case"]: r for r in data["runs"]}
+    assert set(rows) == {"b", "c"} and all(r["complete"] for r in rows.values()), json.dumps(rows)
+    assert rows["b"]["measured"] == "assembles", json.dumps(rows)
+    assert rows["c"]["dark_fraction"] > rows["b"]["dark_fraction"] + 0.2, json.dumps(rows)
 
 
 @pytest.mark.slow
