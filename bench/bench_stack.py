@@ -13,10 +13,11 @@ Variants (alternated, --rounds times each, so machine load hits them alike):
 - ``physics60``: the defaults with physics at 60 Hz (a candidate, docs/performance.md);
 - ``drawn`` / ``drawn60``: the defaults (at 120 / 60 Hz) with the table and the wall rasterised
   instead of filled in as backdrops (``fill_backdrops=false``: session 3's rendering, same frames);
-- ``base``: the whole code base at git revision ``--base`` (default: the start of session 3,
+- ``base`` / ``base60``: the whole code base at git revision ``--base`` (default: the start of session 3,
   before the head-first overlap, the undrawn collision floor, the faster IK and the ordered
   command/ack handling), exported with ``git archive`` to a temporary directory and run there
-  by its own copy of this benchmark, its defaults (its ``after``), in the same invocation.
+  by its own copy of this benchmark, its defaults (its ``after``; ``base60``: its ``physics60``), in
+  the same invocation.
 
     python bench/bench_stack.py [--steps 100] [--rounds 1] [--variants base,after] [--base REV] [--record]
 """
@@ -44,6 +45,7 @@ VARIANTS: dict[str, list[str]] = {
     "before": ["physics_hz=240", "solver_iterations=50", "cull_unseen=false"],
     "after": [],
     "base": [],  # another revision's code (run_base)
+    "base60": ["physics_hz=60"],  # the same at 60 Hz (that revision's physics60 variant)
     "physics60": ["physics_hz=60"],  # a candidate: half the physics steps (not the default)
     "drawn": ["fill_backdrops=false"],  # session 3's rendering: the table and the wall rasterised
     "drawn60": ["physics_hz=60", "fill_backdrops=false"],
@@ -173,11 +175,11 @@ def base_tree(rev: str) -> Path:
     return out
 
 
-def run_base(rev: str, steps: int, record: bool) -> dict:
+def run_base(rev: str, steps: int, record: bool, variant: str = "after") -> dict:
     """One run of revision ``rev``'s own bench_stack (its defaults), parsed into run_once's form
     (medians of one run are the run's figures)."""
     tree = base_tree(rev)
-    cmd = [sys.executable, str(tree / "bench" / "bench_stack.py"), "--steps", str(steps), "--variants", "after"]
+    cmd = [sys.executable, str(tree / "bench" / "bench_stack.py"), "--steps", str(steps), "--variants", variant]
     if record:
         cmd.append("--record")
     res = subprocess.run(cmd, capture_output=True, text=True, cwd=tree, timeout=3600)
@@ -212,8 +214,8 @@ def main() -> int:
     runs: dict[str, list[dict]] = {n: [] for n in names}
     for _ in range(args.rounds):
         for n in names:
-            if n == "base":
-                runs[n].append(run_base(args.base, args.steps, args.record))
+            if n in ("base", "base60"):
+                runs[n].append(run_base(args.base, args.steps, args.record, "after" if n == "base" else "physics60"))
             else:
                 runs[n].append(run_once(args.steps, args.record, VARIANTS[n]))
     print(f"operational run, {args.steps} steps (1 s of robot time each), lockstep, "
@@ -236,7 +238,8 @@ def main() -> int:
     print(f"{'':32s}" + "".join(f"{n:>{w}s}" for n in names))
     for n, sets in VARIANTS.items():
         if n in names:
-            what = f"revision {args.base}, its defaults" if n == "base" else " ".join(sets) or "defaults"
+            what = (f"revision {args.base}, its defaults" + (" at 60 Hz" if n == "base60" else "")
+                    if n.startswith("base") else " ".join(sets) or "defaults")
             print(f"  {n}: {what}")
     rows = [("real-time factor, with start-up", "rtf", "{:.2f}"),
             ("real-time factor, after tick 0", "steady", "{:.2f}"),
