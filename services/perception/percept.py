@@ -211,7 +211,10 @@ class PerceptionCore:
         s["in_storage"] = float(s["pieces_in_storage"] > 0)
 
     # --- the tick -------------------------------------------------------------
-    def step(self, inp: Inputs, stale: list[str] | None = None) -> Percept:
+    def step(self, inp: Inputs, stale: list[str] | None = None, before_head=None) -> Percept:  # noqa: ANN001
+        """The percept of ``inp``. ``before_head``: called once the ceiling frame is done, before
+        the head frame's humans are taken (the service waits there for its search ahead, which
+        so runs beside the ceiling pipeline; nothing of the ceiling part depends on it)."""
         cfg = self.cfg
         stale = list(stale or [])
         tips, speed, effort = self._arm(inp.joints)
@@ -255,6 +258,8 @@ class PerceptionCore:
         s = counts(scene, holding, self.grasp.held_cls)
         self._hold_counts(s)
 
+        if before_head is not None:
+            before_head()
         pre = self.head_ahead
         if inp.head is not None and pre is not None and pre[0] is inp.head and pre[1] is inp.head_info:
             # the same frame and info, decoded and searched ahead of the tick (detect_humans)

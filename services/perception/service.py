@@ -121,10 +121,12 @@ class PerceptionService(Service[Config]):
                 inp.grippers[side] = g
             if r is not None:
                 inp.ranges[side] = r
-        if inp.head is not None:
-            self._await_ahead(inp.head)
+        # the ceiling pipeline runs while the head frame's search ahead may still be going; the
+        # step waits for that search only where it takes the humans
+        head = inp.head
         t0 = time.perf_counter()
-        percept = self.core.step(inp, sorted(set(stale)))
+        percept = self.core.step(inp, sorted(set(stale)),
+                                 before_head=(lambda: self._await_ahead(head)) if head is not None else None)
         self.pub.put(percept)
         self.published += 1
         self.latency.append(time.perf_counter() - t0)
