@@ -11,7 +11,8 @@ Policy choice for the selected goal (``MotivationState.selected_goal``):
 5. else the goal's ``target`` hint ``policy`` (designer given);
 6. else exploration for novelty (the goals of the novelty drive end here too); when it
    stands in for policies that just failed, it ends once they may be retried
-   (``retry_after``), so a goal is not explored for as long as it stays selected.
+   (``retry_after``), so a goal is not explored for as long as it stays selected, and it
+   tries no random Table 2 policies (those are novelty's).
 
 Objects and places of a policy: ``Policy.params`` overlaid with the goal's ``target``
 hints (``object``, ``place``, ``to``, ``human``). A hint ``<key>_when_<scalar>`` replaces
@@ -585,8 +586,12 @@ class Executive:
         return self._finish(obs, TickOutput(res.action, statuses, wm), None)
 
     def _explore(self, obs: Observation, cur: Running) -> StepResult:
-        """Novelty exploration; now and then (``policy_prob``) a random Table 2 policy instead."""
-        if cur.skill is None and self.knowledge is not None and self.explorer.rng.random() < self.cfg.explore.policy_prob:
+        """Novelty exploration; now and then (``policy_prob``) a random Table 2 policy instead,
+        but not while standing in for an operational goal's failed policies (``retry_at``):
+        random policies are novelty's (4.3.4); a task drive stuck in the dark asked for help
+        by chance and had the light turned on, which its coefficients say it never does."""
+        if (cur.skill is None and self.knowledge is not None and cur.retry_at < 0
+                and self.explorer.rng.random() < self.cfg.explore.policy_prob):
             choice = self._random_policy(obs)
             if choice is not None:
                 cur.skill = SKILLS[choice[1]](self.kin, self.cfg.skills, choice[2])

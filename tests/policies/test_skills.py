@@ -309,3 +309,24 @@ def test_the_sub_goal_serves_the_goal_whose_operator_is_there(kin):
     assert served(verifier=True) == ""  # the verifier is there: a show
     assert served(verifier=False) == "basket"  # the collector is there
     assert served(verifier=True, g5_available=True) == "basket"  # an available goal comes first
+
+
+def test_exploration_standing_in_for_failed_policies_tries_no_random_policy(kin):
+    """Random Table 2 policies are novelty's (4.3.4): exploration standing in for an
+    operational goal's failed policies only moves (a task drive stuck in the dark asked for
+    help by chance and had the light turned on)."""
+    from types import SimpleNamespace
+
+    from services.policies.executive import Executive, ExecutiveConfig, Running
+
+    cfg = ExecutiveConfig()
+    cfg.explore.policy_prob = 1.0
+    knowledge = SimpleNamespace(policies={"ask": SimpleNamespace(id="ask", skill="ask_nicely", params={})})
+    ex = Executive(cfg, kin, knowledge, None)
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+    stand_in = Running("G8", "explore", "explore", None, {}, 0, retry_at=5)
+    ex._explore(w.observe(), stand_in)
+    assert stand_in.skill is None and stand_in.sub_policy == ""
+    novelty = Running("G1", "explore", "explore", None, {}, 0)
+    ex._explore(w.observe(), novelty)
+    assert novelty.sub_policy == "ask"
