@@ -34,7 +34,8 @@ manages virtual goals (sections 3.2 and 4.2):
   learned for it is kept in LTM by the executive as a skill. A goal not reached for
   ``abandon_after`` steps is dropped (retired with ``[abandoned]`` in its doc, event detail
   ``mastered`` 0): an effect the robot cannot reproduce now stops being interesting (3.2:
-  a goal "for a limited period").
+  a goal "for a limited period"). The goals share the effectance drive, so when one is retired
+  or dropped the clock of the others starts again (their turn comes).
 * scalars of object motion (:class:`ObjectMotion`): which object moved, how far, how near
   the gripper was, and the class of the object nearest to the gripper (``near_class``: the
   grasp region names the object that was caught, not the attention focus).
@@ -315,6 +316,14 @@ class Effectance:
                 self.retired_at[st.goal.predicate] = tick
                 self.abandoned.add(st.goal.predicate)
                 del self.active[gid]
+        if out:
+            # the virtual goals share the effectance drive and one of them holds it at a time:
+            # a goal that waited while another was practised gets its own turn from now on
+            # (measured, seed 4: a grasp goal made at 26 waited while a push goal made at 11
+            # was practised until it retired at 147, and was dropped at 176 after 29 steps of
+            # its own, never reached; no grasp goal came again in the 620 steps left)
+            for st in self.active.values():
+                st.progress = max(st.progress, tick)
         return out
 
     @staticmethod

@@ -146,3 +146,21 @@ def test_an_unmastered_goal_keeps_its_minimum_interest_until_retired_or_dropped(
     for t in range(40, 70):
         eff.update(t, set(), 0.0)
     assert not eff.active and eff.virtual_error() == 0.0
+
+
+def test_a_goal_that_waited_for_another_gets_its_turn_before_it_is_dropped():
+    """Virtual goals share the effectance drive: when one is retired, the clock of a goal
+    that waited meanwhile starts again, so it is not dropped before it was practised."""
+    eff = Effectance(EffectanceConfig(abandon_after=30, retire_reaches=3, retire_window=50))
+    push = eff.detect(1, PUSH, None, 0.9)
+    grasp_env = dict(PUSH, objects_moved=0.0, holding=1.0, near_class="green_brick")
+    grasp = eff.detect(5, grasp_env, dict(grasp_env, holding=0.0), 0.9)
+    assert push is not None and grasp is not None
+    dropped = []
+    for t in range(6, 80):  # the push is practised and mastered at 25; the grasp waited
+        eff.on_error(wm(t, 0.02))
+        out = eff.update(t, {push.id} if t in (15, 20, 25) else set(), 0.02)
+        dropped += [(t, g.id, Effectance.mastered(g)) for g in out]
+    # the push retired at its third reach (25); the grasp is dropped 30 steps after that, not
+    # 30 after it was made (36, before this rule)
+    assert dropped == [(25, push.id, True), (56, grasp.id, False)], dropped
