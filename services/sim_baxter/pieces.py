@@ -151,7 +151,13 @@ class Pieces:
                 and any(self._inside(a, self._pos(o)) for a in areas)]
 
     def no_pair(self) -> bool:
-        """The helper's "no bricks": the loose and held single bricks (not welded, not in a
-        basket) lack a green or an orange one, so no further piece can be assembled."""
-        classes = {self.world.objects[n].cls for n in self.loose(set())}
+        """The helper's "no bricks": the single bricks the robot can still assemble lack a
+        green or an orange one. Usable: loose and held bricks (not welded, not in a basket),
+        except those lying in the storage area (stored, not for assembly) and an orange one
+        lying in the assembly area (beside the green, not on it: the robot's skills take
+        neither). Counting those, the helper found "nothing to do" while the robot had no
+        brick it could use, and the learned G8 -> G3 was forgotten (extinction)."""
+        stored = set(self.in_area("storage_area", set()))
+        aside = {n for n in self.in_area("assembly_area", set()) if self.world.objects[n].cls == "orange_brick"}
+        classes = {self.world.objects[n].cls for n in self.loose(set()) if n not in stored | aside}
         return not {"green_brick", "orange_brick"} <= classes

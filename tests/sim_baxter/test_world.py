@@ -405,3 +405,21 @@ def test_an_assembled_piece_at_rest_stays_where_it_was_put(tmp_path: Path) -> No
         assert np.linalg.norm(x1[:2] - x0[:2]) < 0.005, x1 - x0
     finally:
         sim.close()
+
+
+def test_the_helper_counts_only_bricks_the_robot_can_assemble(tmp_path: Path) -> None:
+    """A green brick lying in the storage area and an orange one beside the green in the
+    assembly area are no pair to assemble: the helper brings bricks (he found "nothing to do"
+    and the learned G8 -> G3 was forgotten)."""
+    sim = _sim(tmp_path)
+    try:
+        assert not sim.pieces.no_pair()  # one green, one orange loose on the table
+        _place(sim, "green_brick_1", 0.62, -0.40)  # in the storage area
+        assert sim.pieces.no_pair()
+        _place(sim, "green_brick_1", 0.59, -0.05)
+        _place(sim, "orange_brick_1", 0.72, -0.20)  # in the assembly area, on the table
+        assert sim.pieces.no_pair()
+        _place(sim, "orange_brick_1", 0.66, -0.03)
+        assert not sim.pieces.no_pair()
+    finally:
+        sim.close()
