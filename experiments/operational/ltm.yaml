@@ -41,6 +41,12 @@ goals:
     target: {object: button}
     contexts:
       - {expr: "button_present > 0.5", reason: "the button has been removed"}
+      # the robot cannot find the switch in the dark: its sight-guided skills need light
+      # (services/policies SkillConfig.min_light, 0.15); then asking a human (G3) is left.
+      # Without it an energy drive that took control too late pressed in the dark, failed,
+      # and never asked (G4 outranks G3 while the button is there): dark for the rest of
+      # the run (Fig. 9 case e with the verifier, Fig. 10 seed 3 shifted)
+      - {expr: "light > 0.15", reason: "too dark to find the switch"}
   - id: G5
     name: assembled_piece_in_basket
     predicate: "delta(pieces_in_basket) > 0.5"

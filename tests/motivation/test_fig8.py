@@ -31,9 +31,13 @@ def test_start_task_drive_only_and_no_human_goal_available():
 def test_low_light_energy_selects_the_switch_then_asks_a_human_once_the_button_is_gone():
     r = Runner(motivation())
     r.steps(3)
-    s = r.step(light=0.05).state
+    s = r.step(light=0.2).state
     assert s.selected_goal == "G4" and s.selected_drive == "energy"
-    s = r.step(button_present=0.0, light=0.0).state
+    # too dark to find the switch (the skills need light): asking a human is what is left
+    s = r.step(light=0.12).state
+    g = by_id(s)
+    assert g["G4"].inhibited_reason == "too dark to find the switch" and g["G3"].available
+    s = r.step(button_present=0.0, light=0.2).state
     g = by_id(s)
     assert not g["G4"].available and g["G4"].inhibited_reason == "the button has been removed"
     assert s.selected_goal == "G3" and s.selected_drive == "energy"
@@ -310,7 +314,7 @@ def test_a_retired_point_is_not_made_a_virtual_goal_again_at_once():
 def test_with_equal_weights_the_switch_beats_asking_because_it_is_more_specific():
     r = Runner(motivation(fig8_data(energy_g3_weight=None)))
     r.steps(2)
-    s = r.step(light=0.0).state
+    s = r.step(light=0.2).state
     g = by_id(s)
     assert g["G3"].activation == g["G4"].activation
     assert s.selected_goal == "G4"
@@ -334,7 +338,7 @@ def test_drive_first_selection_keeps_the_strongest_drive_in_control():
     """selection: drive_first. With c_task > c_energy the task keeps control in the dark while
     its chain has an available goal (the Fig. 9 cases c, d, f); with the activation rule the
     energy goal G4 outranks the task's decayed sub-goal G8."""
-    dark = {"light": 0.0}
+    dark = {"light": 0.2}  # the energy drive at its limit, the switch still findable
     coeffs = {"task": 1.0, "energy": 0.95, "human": 0.85}
     first = Runner(motivation(selection="drive_first", coefficients=coeffs))
     first.steps(2)

@@ -53,15 +53,15 @@ def test_a_dimming_light_wins_while_the_robot_still_sees_only_if_energy_outranks
     for c_e, c_t in ((1.0, 0.85), (0.75, 0.7), (0.95, 1.0), (0.7, 0.75)):
         c = {"energy": c_e, "task": c_t, "human": 0.65}
         r = Runner(motivation(coefficients=c, selection="drive_first"))
-        first = None
+        first, goal = None, None
         for k in range(70):
             light = 1.0 - 0.015 * k
             s = r.step(light=max(0.0, light)).state
             if s.selected_drive == "energy" and first is None:
-                first = light
+                first, goal = light, s.selected_goal
         if c_e > c_t:
             assert first is not None and first >= 0.35, (c, first)
-            assert r.step().state.selected_goal == "G4"
+            assert goal == "G4", (c, goal)
         else:
             assert first is None, (c, first)
 
