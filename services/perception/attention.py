@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from motive.regions import AREAS
 from services.perception.config import AttentionConfig
 
-REGIONS = set(AREAS)
 RULES = ("nearest_graspable", "nearest", "salient")
 
 
@@ -49,7 +48,7 @@ class Attention:
         if cfg.rule == "nearest_graspable":
             pool = [c for c in pool if c.graspable]
         else:
-            pool = [c for c in pool if c.cls not in REGIONS]
+            pool = [c for c in pool if c.cls not in AREAS]
         if not pool:
             self.focus = -1
             return -1

@@ -30,7 +30,6 @@ from services.perception.objects import Blob
 
 BRICKS = ("green_brick", "orange_brick")
 PIECES = (*BRICKS, "assembled_piece")
-REGIONS = AREAS
 
 
 @dataclass
@@ -87,9 +86,9 @@ def compose(blobs: list[Blob], cfg: ObjectsConfig) -> list[SceneObject]:
 
 def membership(objs: list[SceneObject]) -> None:
     """Set ``inside`` of every piece on the table to the region whose footprint holds it."""
-    regions = [(o.cls, o.position, o.size) for o in objs if o.cls in REGIONS]
+    regions = [(o.cls, o.position, o.size) for o in objs if o.cls in AREAS]
     for o in objs:
-        if o.cls in REGIONS or o.held:
+        if o.cls in AREAS or o.held:
             continue
         o.inside = area_containing(o.position, regions)
 

@@ -72,11 +72,12 @@ import numpy as np
 
 from motive.expr import Expr, ExprError, compile_expr
 from motive.messages import PolicyStatus, WorldModelError
+from motive.regions import AREAS
 from services.policies.exploration import ExploreConfig, Explorer, NoveltyFn
 from services.policies.kinematics import ArmKinematics, IKError
 from services.policies.learner import UtilityLearner
 from services.policies.skills import SKILLS, Skill, SkillConfig
-from services.policies.skills.base import AREAS, in_area
+from services.policies.skills.base import in_area
 from services.policies.types import Action, Observation, StepResult
 from services.policies.world_model import WorldModel, action_vector
 

@@ -16,7 +16,7 @@ import msgspec
 import numpy as np
 
 from motive.messages import PerceivedObject
-from motive.regions import AREAS, area_containing
+from motive.regions import area_containing
 from services.policies.kinematics import ArmKinematics, IKError
 from services.policies.types import Action, Observation, StepResult
 
@@ -71,7 +71,7 @@ def in_area(obs: Observation, o: PerceivedObject) -> str:
     """The area (storage, assembly, basket) whose footprint holds the object's centre, or ''
     (:func:`motive.regions.area_containing`, the definition perception's scalars use)."""
     return area_containing(
-        o.position, ((a.cls, a.position, a.size) for a in obs.objects() if a.cls in AREAS and a.track_id != o.track_id)
+        o.position, ((a.cls, a.position, a.size) for a in obs.objects() if a.track_id != o.track_id)
     )
 
 
