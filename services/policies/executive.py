@@ -160,6 +160,9 @@ class Executive:
         self.holding_since: int = -1
         self.gripper_cmd: str | None = None
         self._prev: tuple[Observation, Action] | None = None
+        # the world model's learning step of the last tick, run by learn_pending() once the
+        # tick is acknowledged (off the lockstep's critical path) or else by the next step
+        self._pending_learn: tuple[np.ndarray, ...] | None = None
         self._stepped = ""  # the virtual goal whose learner ran this tick
         # pieces shown to the humans in view: where each was put back (xy), so that the next
         # show picks another stored piece (forgotten once nobody is in view)
@@ -472,7 +475,18 @@ class Executive:
             if gid != self._stepped and gid not in retired:
                 lr.watch(obs, gid in achieved)
 
+    def learn_pending(self) -> None:
+        """The world model's SGD step on the last tick's sample. Nothing of a tick's decision
+        reads the weights after its prediction, so the service runs this after acknowledging
+        the tick (while the simulator integrates the next one); a step that finds it still
+        pending runs it first, so the order of updates is the same either way."""
+        if self._pending_learn is None:
+            return
+        sample, self._pending_learn = self._pending_learn, None
+        self.world_model.learn(*sample)
+
     def _learn(self, obs: Observation) -> WorldModelError | None:
+        self.learn_pending()
         if self._prev is None:
             return None
         pobs, pact = self._prev
@@ -485,7 +499,7 @@ class Executive:
         err = self.world_model.error(pred, s1, valid)
         self.world_model.errors.append(err)
         if obs.tick % max(1, self.cfg.learn_every) == 0:
-            self.world_model.learn(pobs.tool, s0, m0, a, s1, m1)
+            self._pending_learn = (pobs.tool, s0, m0, a, s1, m1)
         names = [n for n, v in zip(self.world_model.variables, valid, strict=True) if v]
         return WorldModelError(tick=obs.tick, model_id=self.world_model.id, error=err, variables=names,
                                predicted=[float(p) for p, v in zip(pred, valid, strict=True) if v],

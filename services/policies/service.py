@@ -59,6 +59,10 @@ class PoliciesService(Service[Config]):
             finally:
                 self.io.ack(tick)
             self.last_tick = tick
+            try:
+                self.executive.learn_pending()  # off the critical path: the sim runs meanwhile
+            except Exception:  # noqa: BLE001 - learning must never stop the service
+                self.log.exception("tick %d: world-model learning failed", tick)
 
     def close(self) -> None:
         if self.knowledge is not None:

@@ -89,3 +89,34 @@ def test_unknown_goal_without_ltm_goes_safe_and_never_raises(kin):
     empty = Observation(tick=5, percept=None, q=kin.ready.copy(), tool=kin.ready_pos.copy(), tool_speed=0.0)
     out = ex.step(empty, "")
     assert out.action.arm is not None and out.statuses[-1].result == "idle"
+
+
+def test_world_model_learning_after_the_ack_gives_the_same_errors(kin):
+    """The service runs the world model's SGD step after acknowledging a tick
+    (Executive.learn_pending); a step that finds it pending runs it first. Either way the
+    errors published are the same, tick for tick, and the weights wait for learn_pending."""
+    import torch
+
+    def run(after_ack: bool) -> list[float]:
+        torch.manual_seed(0)
+        ex = Executive(ExecutiveConfig(exploration_goals=["G1"]), kin, None, None)
+        w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+        obs, errors, changed = w.observe(), [], 0
+        for _ in range(8):
+            before = [p.detach().clone() for p in ex.world_model.net.parameters()]
+            out = ex.step(obs, "G1")
+            if out.world_model is not None:
+                errors.append(out.world_model.error)
+            if after_ack:
+                stepped = list(ex.world_model.net.parameters())
+                assert all(torch.equal(b, a) for b, a in zip(before, stepped, strict=True))
+                ex.learn_pending()
+                assert ex._pending_learn is None
+                learned = list(ex.world_model.net.parameters())
+                changed += any(not torch.equal(b, a) for b, a in zip(before, learned, strict=True))
+            obs = w.advance(out.action)
+        assert changed or not after_ack  # the step itself left the weights alone; learning did not
+        return errors
+
+    deferred, inline = run(True), run(False)
+    assert len(deferred) == 7 and deferred == inline
