@@ -2,12 +2,14 @@
 like interlocking bricks), pieces in the storage area, in the basket, loose on the table.
 
 A *piece* is one green brick with its orange brick welded on top; its id is the green
-brick's name. Loose bricks are single bricks that are neither welded nor held and lie on
-the table.
+brick's name. A piece that falls over on the table (its orange brick no longer above the
+green one) comes apart into two single bricks. Loose bricks are single bricks that are
+neither welded nor held and lie on the table outside the storage area.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import pybullet as p
@@ -17,6 +19,9 @@ from services.sim_baxter.world import TABLE_TOP, Obj, World
 SNAP_XY = 0.6  # fraction of the brick width: max horizontal offset to snap
 SNAP_Z = 0.012  # m: tolerance on the stacking height
 SNAP_SPEED = 0.05  # m/s: the orange brick must be (nearly) at rest
+# a piece has fallen over when the line from its green brick's centre to its orange one's
+# leans more than this from the vertical
+FALLEN_TILT = math.radians(45.0)
 
 
 @dataclass
@@ -80,6 +85,37 @@ class Pieces:
         p.setCollisionFilterPair(green.body, orange.body, -1, -1, 0, physicsClientId=self.cid)
         self.welds[green.name] = (orange.name, c)
 
+    def fall_apart(self, held: set[str]) -> list[str]:
+        """Pieces (not held) that have fallen over on the table come apart: the weld goes and
+        the two bricks are single bricks again; returns their ids.
+
+        A piece lying on its side shows from above as a green brick beside an orange one, and
+        the robot's perception and skills take it for two bricks (they grasped one half,
+        carried the whole piece into the assembly area and put an orange "on" it for the rest
+        of the run); kept welded, it was a piece for the simulator and the operators, two
+        unusable bricks for the robot (Fig. 10: the task never ran out of bricks, or a lone
+        "green" at the storage area's edge kept a brick perceived after the run-out). Apart,
+        both sides see the same two bricks, which the robot can assemble again. A piece in a
+        basket stays whole: nothing more is done with it there, the collector takes it.
+        """
+        out = []
+        baskets = self.world.by_class("basket")
+        up = math.cos(FALLEN_TILT)
+        for green, (orange, _) in list(self.welds.items()):
+            if green in held or orange in held or green not in self.world.objects or orange not in self.world.objects:
+                continue
+            gp = self._pos(self.world.objects[green])
+            op = self._pos(self.world.objects[orange])
+            d = [op[i] - gp[i] for i in range(3)]
+            n = math.sqrt(sum(v * v for v in d))
+            if n < 1e-6 or d[2] / n >= up or any(self._inside(b, gp) for b in baskets):
+                continue
+            self.forget(green)
+            p.setCollisionFilterPair(self.world.objects[green].body, self.world.objects[orange].body, -1, -1, 1,
+                                     physicsClientId=self.cid)
+            out.append(green)
+        return out
+
     def forget(self, name: str) -> None:
         """Drop the weld of a piece whose bricks were removed from the world."""
         w = self.welds.pop(name, None)
@@ -127,8 +163,8 @@ class Pieces:
                     out.append(g)
         return out
 
-    def loose(self, held: set[str]) -> list[str]:
-        """Single bricks on the table: not welded, not held, not in storage or basket."""
+    def singles(self, held: set[str]) -> list[str]:
+        """Single bricks on the table: not welded, not held, not in a basket."""
         welded = set(self.welds) | {o for o, _ in self.welds.values()}
         baskets = self.world.by_class("basket")
         out = []
@@ -142,6 +178,19 @@ class Pieces:
                 continue
             out.append(o.name)
         return out
+
+    def loose(self, held: set[str]) -> list[str]:
+        """Single bricks on the table: not welded, not held, not in storage or basket (the
+        percept's ``bricks_on_table``)."""
+        stored = set(self.in_area("storage_area", held))
+        return [n for n in self.singles(held) if n not in stored]
+
+    def usable(self, held: set[str]) -> list[str]:
+        """Loose bricks the robot's skills take for assembly: not an orange one lying in the
+        assembly area (beside the green, not on it; the skills take no brick lying in an
+        area, and the storage area's are not loose)."""
+        aside = {n for n in self.in_area("assembly_area", held) if self.world.objects[n].cls == "orange_brick"}
+        return [n for n in self.loose(held) if n not in aside]
 
     def in_area(self, cls: str, held: set[str]) -> list[str]:
         """Objects (not held) whose centre lies over an area of class ``cls``."""
@@ -157,7 +206,5 @@ class Pieces:
         lying in the assembly area (beside the green, not on it: the robot's skills take
         neither). Counting those, the helper found "nothing to do" while the robot had no
         brick it could use, and the learned G8 -> G3 was forgotten (extinction)."""
-        stored = set(self.in_area("storage_area", set()))
-        aside = {n for n in self.in_area("assembly_area", set()) if self.world.objects[n].cls == "orange_brick"}
-        classes = {self.world.objects[n].cls for n in self.loose(set()) if n not in stored | aside}
+        classes = {self.world.objects[n].cls for n in self.usable(set())}
         return not {"green_brick", "orange_brick"} <= classes

@@ -26,6 +26,7 @@ from motive.messages import (
     SimTruth,
     TruthObject,
 )
+from motive.regions import AREAS, area_containing
 from services.sim_baxter import humans, operators
 from services.sim_baxter.backdrop import Backdrop
 from services.sim_baxter.cameras import Camera, Frame
@@ -216,7 +217,10 @@ class Sim:
             name = self.grasper.update(side, closing, groups)
             if name:
                 self.event("grasped", side=side, object=name)
-        for piece in self.pieces.snap(self.held_names()):
+        held = self.held_names()
+        for piece in self.pieces.fall_apart(held):
+            self.event("fell_apart", piece=piece)
+        for piece in self.pieces.snap(held):
             self.event("assembled", piece=piece, orange=self.pieces.orange_of(piece) or "")
         self._check_show()
         self.timing["physics"] += time.thread_time() - t0
@@ -314,7 +318,7 @@ class Sim:
             self.bricks_exhausted = True
             taken = 0
             if self.sc.supply.run_out == "clear":  # the stock is used up (scenario.SupplySpec)
-                for name in self.pieces.loose(self.held_names()):
+                for name in self.pieces.singles(self.held_names()):  # wherever they lie
                     self.world.remove(name)
                     taken += 1
             self.event("bricks_ran_out", taken=float(taken))
@@ -333,12 +337,24 @@ class Sim:
                 humans.place(self.cid, body, op is not None, bool(op and op.thumbs_up))
 
     # --- bricks: supply, basket ---------------------------------------------------
-    def _free_spot(self, center: list[float], size: list[float], clearance: float = 0.08) -> tuple[float, float] | None:
+    def _free_spot(self, center: list[float], size: list[float], clearance: float = 0.08,
+                   area_margin: float = 0.03) -> tuple[float, float] | None:
+        """A spot in the rectangle ``center`` +- ``size``/2, ``clearance`` from every object and
+        outside every area (motive.regions' footprint grown by ``area_margin``: a brick's half
+        width and the perceived extent's error). A brick put in an area is never taken by the
+        skills: the helper's refill put an orange brick in the assembly area, the robot had
+        no pair, asked, and the helper saw a pair and did nothing (the learned G8 -> G3 was
+        forgotten)."""
         others = [p.getBasePositionAndOrientation(o.body, physicsClientId=self.cid)[0]
-                  for o in self.world.objects.values() if o.cls not in ("storage_area", "assembly_area")]
+                  for o in self.world.objects.values() if o.cls not in AREAS]
+        areas = [(o.cls, p.getBasePositionAndOrientation(o.body, physicsClientId=self.cid)[0],
+                  [v + 2 * area_margin for v in o.size[:2]])
+                 for o in self.world.objects.values() if o.cls in AREAS]
         for _ in range(30):
             x = center[0] + self.rng.uniform(-size[0] / 2, size[0] / 2)
             y = center[1] + self.rng.uniform(-size[1] / 2, size[1] / 2)
+            if area_containing((x, y), areas):
+                continue
             if all((x - q[0]) ** 2 + (y - q[1]) ** 2 >= clearance ** 2 for q in others):
                 return x, y
         return None
@@ -363,7 +379,10 @@ class Sim:
         sup = self.sc.supply
         if not sup.enabled or self.bricks_exhausted:
             return
-        loose = self.pieces.loose(self.held_names())
+        # the bricks the robot can use (a brick lying in the storage area, or an orange one
+        # beside the green in the assembly area, is never taken: counted, it kept the robot
+        # without a pair until the run-out)
+        loose = self.pieces.usable(self.held_names())
         for cls, keep in sup.keep.items():
             have = sum(1 for n in loose if self.world.objects[n].cls == cls)
             if have >= keep or len(self.world.by_class(cls)) >= sup.max_bricks:
