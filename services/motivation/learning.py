@@ -50,8 +50,11 @@ class LearningConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     subgoals: bool = True  # rule 1
     subgoal_window: int = 30  # steps between achieving A and B becoming available
     # B must have been blocked (context false) this many steps in a row, and A reached while
-    # it was: a context that flickers (an occluded object) teaches nothing
-    min_blocked: int = 3
+    # it was: a context that flickers for a step (an occluded object) teaches nothing. Not
+    # more than 2: a helper called just before B got blocked (the energy drive's request for
+    # light as the bricks ran out) arrives and refills the table after the helper's delay
+    # (3 steps) less the step of the request; at 3 that G3 -> G8 was never learned
+    min_blocked: int = 2
     # goals serving only these drives are never taken as A: G1 (novelty) and G2 (effectance)
     # are reached all the time by exploration and a surprised world model
     exclude_drives: list[str] = msgspec.field(default_factory=lambda: ["novelty", "effectance"])

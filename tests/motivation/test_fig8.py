@@ -99,6 +99,24 @@ def test_learning_asking_a_human_becomes_a_sub_goal_of_piece_in_gripper():
     assert "G8 > G3" in s.reason
 
 
+def test_a_helper_called_for_light_who_refills_the_table_just_emptied_teaches_g3_for_g8():
+    """The energy drive asks for light (G3); the bricks run out; the helper, arriving 3 steps
+    after the request, turns the light on and refills the table: G8 was blocked for only 2
+    steps (the helper's delay less the step of the request), and asking a human brought
+    bricks all the same (Fig. 10 seed 3 shifted: not learned with min_blocked 3, and the
+    refill lasted to step 400). One blocked step (a flicker) still teaches nothing."""
+    r = Runner(motivation())
+    r.steps(3)
+    s = r.step(button_present=0.0, light=0.3).state
+    assert s.selected_goal == "G3" and s.selected_drive == "energy"
+    empty = {"button_present": 0.0, "light": 0.28, "bricks_on_table": 0.0, "brick_to_assemble": 0.0}
+    r.steps(2, **empty)
+    res = r.step(button_present=0.0, light=1.0, human_present=1.0, bricks_on_table=4.0, brick_to_assemble=1.0)
+    assert any(e.kind == "goal_achieved" and e.goal_id == "G3" for e in res.events)
+    learned = [e for e in res.events if e.kind == "edge_learned"]
+    assert [(e.detail["src"], e.detail["dst"]) for e in learned] == [("G8", "G3")], learned
+
+
 def test_reachability_contexts_walk_the_chain_to_the_next_reachable_step():
     """With a reachability precondition on each goal of the chain, the most activated
     available goal is always the next step towards G7."""
