@@ -160,7 +160,8 @@ def count_summary(data: dict[str, Any]) -> dict[str, Any]:
     """Assembled and verified parts of a run (Fig. 9), plus how dark it got.
 
     Counts come from the simulator's events (a piece the collector took away still counts):
-    ``assembled`` pieces ever assembled, ``verified`` pieces shown to the verifier,
+    ``assembled`` pieces assembled, less those that fell over and came apart (its bricks,
+    assembled again, count once more), ``verified`` pieces shown to the verifier,
     ``in_basket`` pieces the collector took (or still in the basket at the end).
     """
     ticks = data["ticks"]
@@ -170,7 +171,8 @@ def count_summary(data: dict[str, Any]) -> dict[str, Any]:
     dark = sum(1 for x in lights if x < 0.3) / len(lights) if lights else 0.0
     taken = sum(int(e.get("detail", {}).get("pieces", 0)) for e in sev if e["kind"] == "basket_taken")
     return {
-        "assembled": sum(1 for e in sev if e["kind"] == "assembled"),
+        "assembled": max(0, sum(1 for e in sev if e["kind"] == "assembled")
+                         - sum(1 for e in sev if e["kind"] == "fell_apart")),
         "verified": sum(1 for e in sev if e["kind"] == "piece_shown"),
         "in_basket": taken + int(last.get("in_basket", 0)),
         "dark_fraction": round(dark, 3),

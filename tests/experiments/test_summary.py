@@ -73,3 +73,9 @@ def test_counts_include_pieces_the_collector_took() -> None:
     c = count_summary(_data())
     assert c["assembled"] == 1 and c["verified"] == 1 and c["in_basket"] == 3
     assert c["dark_fraction"] == 0.0
+
+
+def test_a_piece_that_fell_apart_and_was_assembled_again_counts_once() -> None:
+    data = _data()
+    data["sim_events"] += [_sev(50, "fell_apart", piece="g1"), _sev(55, "assembled", piece="g1", orange="o1")]
+    assert count_summary(data)["assembled"] == 1
