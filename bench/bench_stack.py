@@ -9,15 +9,16 @@ Variants (alternated, --rounds times each, so machine load hits them alike):
 
 - ``before``: the simulator as it was in session 1 (``physics_hz=240``, ``solver_iterations=50``,
   ``cull_unseen=false``: one floor body, drawn in both frames);
-- ``after``: the defaults;
-- ``physics60``: the defaults with physics at 60 Hz (a candidate, docs/performance.md);
+- ``after``: the defaults (the operational experiment's: physics at 60 Hz since session 5);
+- ``physics120``: the defaults with physics at 120 Hz (the simulator's own default, and the
+  operational run's until session 5);
+- ``physics60``: the defaults with physics at 60 Hz (the same as ``after`` now; kept for ``base60``);
 - ``drawn`` / ``drawn60``: the defaults (at 120 / 60 Hz) with the table and the wall rasterised
   instead of filled in as backdrops (``fill_backdrops=false``: session 3's rendering, same frames);
-- ``base`` / ``base60``: the whole code base at git revision ``--base`` (default: the start of session 3,
-  before the head-first overlap, the undrawn collision floor, the faster IK and the ordered
-  command/ack handling), exported with ``git archive`` to a temporary directory and run there
-  by its own copy of this benchmark, its defaults (its ``after``; ``base60``: its ``physics60``), in
-  the same invocation.
+- ``base`` / ``base60``: the whole code base at git revision ``--base`` (default: the start of session 5,
+  physics at 120 Hz and the world model learning before the ack), exported with ``git archive`` to a
+  temporary directory and run there by its own copy of this benchmark, its defaults (its ``after``;
+  ``base60``: its ``physics60``), in the same invocation.
 
     python bench/bench_stack.py [--steps 100] [--rounds 1] [--variants base,after] [--base REV] [--record]
 """
@@ -46,11 +47,12 @@ VARIANTS: dict[str, list[str]] = {
     "after": [],
     "base": [],  # another revision's code (run_base)
     "base60": ["physics_hz=60"],  # the same at 60 Hz (that revision's physics60 variant)
-    "physics60": ["physics_hz=60"],  # a candidate: half the physics steps (not the default)
+    "physics60": ["physics_hz=60"],  # the operational experiment's rate since session 5 (= after)
+    "physics120": ["physics_hz=120"],  # the simulator's default, the operational run's until session 5
     "drawn": ["fill_backdrops=false"],  # session 3's rendering: the table and the wall rasterised
     "drawn60": ["physics_hz=60", "fill_backdrops=false"],
 }
-BASE_REV = "c681f09"  # main at the start of session 3
+BASE_REV = "91d4748"  # main at the start of session 5
 ROW = re.compile(r"^(CPU ms/tick \S+|real-time factor, with start-up|real-time factor, after tick 0|"
                  r"load average at the end|RSS MiB all|sim_baxter: physics|sim_baxter: rendering|"
                  r"sim_baxter: rest \(bus, logic\)|sim_baxter: other threads \(zenoh\))\s+([-0-9.na]+)\s*$")

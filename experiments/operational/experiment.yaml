@@ -11,7 +11,11 @@ stack:
     - service: ltm
       set: ["db_path={run_dir}/ltm.sqlite", "seed=experiments/operational/ltm.yaml"]
     - service: sim_baxter
-      set: ["scenario=operational", "seed={seed}"]
+      # physics at 60 Hz, not the simulator's 120: the real-time factor (docs/performance.md,
+      # "Whole stack", session 5); measured at 60 Hz: Fig. 9 28 of 28 runs, Fig. 10 stages and
+      # the skill trials as at 120 Hz (docs/experiments.md). Bootstrap keeps 120 Hz (one of four
+      # 60 Hz runs missed the push's Fig. 7 shape).
+      set: ["scenario=operational", "seed={seed}", "physics_hz=60"]
     - service: perception
     - service: motivation
       # drive_first: the strongest drive with an available goal takes control (drives.yaml);
