@@ -111,19 +111,25 @@ class Pieces:
             if n < 1e-6 or d[2] / n >= up or any(self._inside(b, gp) for b in baskets):
                 continue
             self.forget(green)
-            p.setCollisionFilterPair(self.world.objects[green].body, self.world.objects[orange].body, -1, -1, 1,
-                                     physicsClientId=self.cid)
             out.append(green)
         return out
 
     def forget(self, name: str) -> None:
-        """Drop the weld of a piece whose bricks were removed from the world."""
+        """Drop the weld of a piece (before its bricks are removed from the world, or when it
+        comes apart): the constraint, and the filter that kept its two bricks from colliding.
+        pybullet gives a removed body's id to the next body made and keeps the filter of the
+        id pair: a new green and orange brick with a taken piece's ids passed through each
+        other (the orange put on the green fell into it, nothing snapped, Fig. 10 runs)."""
         w = self.welds.pop(name, None)
-        if w is not None:
-            try:
-                p.removeConstraint(w[1], physicsClientId=self.cid)
-            except p.error:
-                pass
+        if w is None:
+            return
+        try:
+            p.removeConstraint(w[1], physicsClientId=self.cid)
+        except p.error:
+            pass
+        green, orange = self.world.objects.get(name), self.world.objects.get(w[0])
+        if green is not None and orange is not None:
+            p.setCollisionFilterPair(green.body, orange.body, -1, -1, 1, physicsClientId=self.cid)
 
     # --- where pieces are ------------------------------------------------------
     def _inside(self, area: Obj, pos: tuple[float, ...], margin: float = 0.0) -> bool:

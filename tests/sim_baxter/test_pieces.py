@@ -152,3 +152,38 @@ def test_new_bricks_never_lie_in_an_area(tmp_path: Path) -> None:
         assert xs.min() < sup.region_center[0] - 0.05 and xs.max() > sup.region_center[0] + 0.05
     finally:
         sim.close()
+
+
+def test_new_bricks_made_after_a_piece_was_taken_away_collide(tmp_path: Path) -> None:
+    """pybullet gives the ids of removed bodies to the next bodies made and keeps the
+    collision filter of an id pair: the weld's filter must go with the weld, or a new orange
+    brick put on a new green one with a taken piece's ids falls into it and never snaps."""
+    from services.sim_baxter.scenario import ObjectSpec
+
+    sim = _sim(tmp_path, supply={"enabled": False})
+    try:
+        _assemble(sim, 0.62, -0.40)
+        old = {n: sim.world.objects[n].body for n in ("green_brick_1", "orange_brick_1")}
+        sim._bring_basket()  # the collector takes the basket with the piece in it
+        bx, by = sim.sc.basket_xy
+        _place(sim, "green_brick_1", bx, by, TABLE_TOP + 0.031)
+        _place(sim, "orange_brick_1", bx, by, TABLE_TOP + 0.031 + 0.04 + 0.001)
+        _tick(sim)
+        assert sim.pieces.in_basket(set()) == ["green_brick_1"]
+        sim._take_basket()
+        made = {}  # new body id -> name, until both old ids are given out again
+        for i in range(12):
+            name = f"box_{i}"
+            sim.world.add(ObjectSpec(name=name, cls="box", xy=[0.5, 0.3]), 0.45 + 0.03 * i, 0.3, 0.0)
+            made[sim.world.objects[name].body] = name
+            if set(old.values()) <= set(made):
+                break
+        assert set(old.values()) <= set(made)
+        low, high = made[old["green_brick_1"]], made[old["orange_brick_1"]]
+        _place(sim, low, 0.62, -0.05)
+        _place(sim, high, 0.62, -0.05, TABLE_TOP + 0.03 + 0.015 + 0.002)
+        _tick(sim)
+        z = p.getBasePositionAndOrientation(sim.world.objects[high].body, physicsClientId=sim.cid)[0][2]
+        assert z > TABLE_TOP + 0.04, z  # resting on the other one, not inside it
+    finally:
+        sim.close()
