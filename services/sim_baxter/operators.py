@@ -2,7 +2,8 @@
 the helper who answers help requests. Bodies are drawn by humans.py; this is the logic.
 
 - verifier: arrives at its drawn tick; wants to see every piece that was in storage when
-  it arrived (at least ``min_shown``); a piece counts as shown once, when the robot holds
+  it arrived (at least ``min_shown``; as many pieces, any of them; one of those that comes
+  apart before it is shown is wanted no more); a piece counts as shown once, when the robot holds
   it up towards the humans (sim.py's show region) for ``show_dwell`` seconds while the
   verifier is in view. Satisfied:
   thumbs-up for ``leave_after_thumbs`` ticks, then it leaves.
@@ -29,6 +30,7 @@ class Operator:
     since: int = 0
     target: int = 0
     shown: set[str] = field(default_factory=set)
+    expected: set[str] = field(default_factory=set)  # verifier: the pieces stored when it came
 
     @property
     def role(self) -> str:
@@ -51,6 +53,7 @@ class World:
     in_basket: list[str]
     dark: bool
     no_bricks: bool  # no pair of bricks left to assemble (pieces.no_pair)
+    pieces: frozenset[str] | None = None  # the pieces that exist (None: all are still whole)
 
 
 @dataclass
@@ -69,12 +72,13 @@ def tick_operator(op: Operator, k: int, w: World) -> list[tuple[str, dict]]:
         op.state, op.since = "present", k
         if op.role == "verifier":
             op.target = max(s.min_shown, len(w.stored))
+            op.expected = set(w.stored)
             op.shown.clear()
         ev.append(("operator_arrived", {"role": op.role, "target": float(op.target or s.basket_target)}))
         if op.role == "collector":
             ev.append(("basket_brought", {"role": op.role}))
     elif op.state == "present":
-        done = (len(op.shown) >= op.target) if op.role == "verifier" else len(w.in_basket) >= s.basket_target
+        done = (len(op.shown) >= _wanted(op, w)) if op.role == "verifier" else len(w.in_basket) >= s.basket_target
         if done:
             op.state, op.since = "satisfied", k
             ev.append(("operator_satisfied", {"role": op.role}))
@@ -85,6 +89,16 @@ def tick_operator(op: Operator, k: int, w: World) -> list[tuple[str, dict]]:
         op.state, op.since = "gone", k
         ev.append(("operator_left", {"role": op.role, "satisfied": 1.0}))
     return ev
+
+
+def _wanted(op: Operator, w: World) -> int:
+    """How many pieces the verifier still wants to see: its target, less the pieces stored
+    at its arrival that came apart (fell over) before they were shown; they cannot be shown,
+    and it waited for them until it left unsatisfied."""
+    if w.pieces is None:
+        return op.target
+    gone = {g for g in op.expected if g not in w.pieces and g not in op.shown}
+    return max(op.spec.min_shown, op.target - len(gone))
 
 
 def show(op: Operator, piece: str) -> bool:

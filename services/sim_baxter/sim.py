@@ -286,7 +286,7 @@ class Sim:
         stored = self.pieces.stored(held)
         w = operators.World(stored=stored, in_basket=self.pieces.in_basket(held),
                             dark=self.light.level < self.sc.light.dark_threshold,
-                            no_bricks=self.pieces.no_pair())
+                            no_bricks=self.pieces.no_pair(), pieces=frozenset(self.pieces.pieces()))
         for op in self.ops:
             was = op.state
             for kind, detail in operators.tick_operator(op, k, w):

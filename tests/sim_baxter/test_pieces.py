@@ -187,3 +187,25 @@ def test_new_bricks_made_after_a_piece_was_taken_away_collide(tmp_path: Path) ->
         assert z > TABLE_TOP + 0.04, z  # resting on the other one, not inside it
     finally:
         sim.close()
+
+
+def test_a_stored_piece_that_came_apart_is_not_waited_for_by_the_verifier() -> None:
+    """The verifier wants as many pieces shown as were stored when it came; one of those that
+    came apart before it was shown cannot be shown (the robot showed the other one again and
+    again until the verifier left unsatisfied, run h1-b-6)."""
+    from services.sim_baxter import operators
+    from services.sim_baxter.scenario import OperatorSpec, Range
+
+    op = operators.Operator(OperatorSpec(role="verifier", arrive=Range(min=0, max=0), min_shown=1), 0)
+
+    def world(pieces: set[str]) -> operators.World:
+        return operators.World(stored=sorted(pieces & {"a", "b"}), in_basket=[], dark=False, no_bricks=False,
+                               pieces=frozenset(pieces))
+
+    operators.tick_operator(op, 0, world({"a", "b"}))
+    assert op.state == "present" and op.target == 2
+    assert operators.show(op, "a")
+    operators.tick_operator(op, 1, world({"a", "b"}))
+    assert op.state == "present"  # b is still wanted
+    operators.tick_operator(op, 2, world({"a"}))  # b fell apart
+    assert op.state == "satisfied"
