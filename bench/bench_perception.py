@@ -296,7 +296,8 @@ def arm_over_table(sim, rng) -> None:
     target = [float(rng.uniform(0.55, 0.95)), float(rng.uniform(-0.35, 0.15)),
               TABLE_TOP + float(rng.uniform(0.05, 0.30))]
     down = p.getQuaternionFromEuler([math.pi, 0, float(rng.uniform(-1, 1))])
-    q = p.calculateInverseKinematics(r.body, r.link["right_gripper"], target, down, maxNumIterations=200,
+    link, (wrist_pos, wrist_orn) = r.carrier_target("right_gripper", target, down)
+    q = p.calculateInverseKinematics(r.body, link, wrist_pos, wrist_orn, maxNumIterations=200,
                                      physicsClientId=sim.cid)
     movable = [j for j in range(p.getNumJoints(r.body, physicsClientId=sim.cid))
                if p.getJointInfo(r.body, j, physicsClientId=sim.cid)[2] != p.JOINT_FIXED]

@@ -35,6 +35,9 @@ class SimConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     tick_period: float = 1.0  # s of robot time per tick (one cognitive step)
     physics_hz: int = 120  # physics steps per robot second (a multiple of sensor_hz; 240: half the speed, docs/performance.md)
     sensor_hz: int = 10  # joints, grippers, range: samples per robot second
+    # the URDF's fixed links merged into the links that carry them: the same robot, a quarter
+    # less physics per step (robot.py; false: the 56-link model of sessions 1-4)
+    merge_fixed_links: bool = True
     solver_iterations: int = 20  # constraint solver iterations per physics step (50: -27 % physics speed with the arm moving)
     ack_from: list[str] = msgspec.field(default_factory=lambda: ["policies"])  # lockstep acknowledgers
     ack_timeout: float = 30.0  # s wall: a missing ack becomes a logged stall, then the tick advances

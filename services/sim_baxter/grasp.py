@@ -77,9 +77,10 @@ class Grasper:
 
     def _attach(self, side: str, name: str, body: int) -> None:
         r = self.robot
-        link = r.link[f"{side}_gripper"]
+        link = r.link[f"{side}_gripper"]  # the wrist, which carries the merged gripper links
+        # the constraint's parent frame is given in the link's centre-of-mass frame
         ls = p.getLinkState(r.body, link, computeForwardKinematics=True, physicsClientId=r.cid)
-        gpos, gorn = ls[4], ls[5]
+        gpos, gorn = ls[0], ls[1]
         opos, oorn = p.getBasePositionAndOrientation(body, physicsClientId=r.cid)
         inv_pos, inv_orn = p.invertTransform(gpos, gorn)
         rel_pos, rel_orn = p.multiplyTransforms(inv_pos, inv_orn, opos, oorn)

@@ -9,6 +9,11 @@ tracks the setpoint. Holding (the safe state) sets every target to the current p
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import os
+import sys
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -56,14 +61,75 @@ class LimbTarget:
     speed: float = 1.0
 
 
-class Robot:
-    """Baxter loaded into physics client ``cid`` with a fixed base at the origin."""
+Pose = tuple[tuple[float, float, float], tuple[float, float, float, float]]
 
-    def __init__(self, cid: int, render: str = "fast") -> None:
+
+def _link_frame(cid: int, body: int, link: int) -> Pose:
+    """World pose of a link's URDF frame (-1: the base's; pybullet reports the base's inertial frame)."""
+    if link >= 0:
+        ls = p.getLinkState(body, link, computeForwardKinematics=True, physicsClientId=cid)
+        return ls[4], ls[5]
+    pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=cid)
+    local = p.getDynamicsInfo(body, -1, physicsClientId=cid)[3:5]
+    return p.multiplyTransforms(pos, orn, *p.invertTransform(*local))
+
+
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Silence the C library's stdout (pybullet prints each merged link) for the block."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+@functools.lru_cache(maxsize=4)
+def folded_links(urdf: str) -> dict[str, tuple[str, Pose]]:
+    """The links that ``URDF_MERGE_FIXED_LINKS`` folds into an ancestor: name -> (the moving link,
+    or the base, that carries it; its fixed pose in that link's frame). Measured once on the URDF
+    loaded unmerged in a private client."""
+    cid = p.connect(p.DIRECT)
+    try:
+        body = p.loadURDF(urdf, useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+        base = p.getBodyInfo(body, physicsClientId=cid)[0].decode()
+        infos = [p.getJointInfo(body, j, physicsClientId=cid) for j in range(p.getNumJoints(body, physicsClientId=cid))]
+        out: dict[str, tuple[str, Pose]] = {}
+        for j, info in enumerate(infos):
+            if info[2] != p.JOINT_FIXED:
+                continue
+            carrier = info[16]
+            while carrier >= 0 and infos[carrier][2] == p.JOINT_FIXED:
+                carrier = infos[carrier][16]
+            inv = p.invertTransform(*_link_frame(cid, body, carrier))
+            rel = p.multiplyTransforms(*inv, *_link_frame(cid, body, j))
+            out[info[12].decode()] = (infos[carrier][12].decode() if carrier >= 0 else base, rel)
+        return out
+    finally:
+        p.disconnect(cid)
+
+
+class Robot:
+    """Baxter loaded into physics client ``cid`` with a fixed base at the origin.
+
+    The URDF's fixed links (cameras, sensors, the gripper frames, the finger tips, the torso's
+    parts) are merged into the moving link that carries them (``URDF_MERGE_FIXED_LINKS``): the
+    same bodies, masses and shapes, 19 links in the dynamics instead of 56, a quarter less
+    physics per step (docs/performance.md). ``link`` still knows every URDF link by name (the
+    index of the link that carries it) and ``link_pose`` gives any link's frame."""
+
+    def __init__(self, cid: int, render: str = "fast", merge_fixed_links: bool = True) -> None:
         self.cid = cid
-        self.body = p.loadURDF(str(baxter_urdf(render)), [0, 0, 0], useFixedBase=True,
-                               flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
-        self.link: dict[str, int] = {}
+        urdf = str(baxter_urdf(render))
+        flags = p.URDF_USE_INERTIA_FROM_FILE | (p.URDF_MERGE_FIXED_LINKS if merge_fixed_links else 0)
+        with _quiet_stdout():
+            self.body = p.loadURDF(urdf, [0, 0, 0], useFixedBase=True, flags=flags, physicsClientId=cid)
+        # every URDF link name -> the pybullet link index that carries it (-1: the base)
+        self.link: dict[str, int] = {p.getBodyInfo(self.body, physicsClientId=cid)[0].decode(): -1}
         self.joints: dict[str, Joint] = {}
         for j in range(p.getNumJoints(self.body, physicsClientId=cid)):
             info = p.getJointInfo(self.body, j, physicsClientId=cid)
@@ -71,6 +137,10 @@ class Robot:
             if info[2] != p.JOINT_FIXED:
                 name = info[1].decode()
                 self.joints[name] = Joint(name, j, info[8], info[9], info[10], info[11])
+        self._folded: dict[str, Pose] = {}  # a merged link -> its pose in its carrier's frame
+        for name, (carrier, rel) in (folded_links(urdf) if merge_fixed_links else {}).items():
+            self.link[name] = self.link[carrier]
+            self._folded[name] = rel
         self.limb_joints = {
             "right": [f"right_{n}" for n in ARM_JOINTS],
             "left": [f"left_{n}" for n in ARM_JOINTS],
@@ -179,10 +249,24 @@ class Robot:
         states = p.getJointStates(self.body, [self.joints[n].index for n in self.fingers[side]], physicsClientId=self.cid)
         return float(max(abs(s[3]) for s in states))
 
+    def link_frame(self, name: str) -> Pose:
+        """World (= base frame) pose of a URDF link's frame, merged links included."""
+        pose = _link_frame(self.cid, self.body, self.link[name])
+        rel = self._folded.get(name)
+        return p.multiplyTransforms(*pose, *rel) if rel is not None else pose
+
+    def carrier_target(self, name: str, pos: tuple[float, ...], orn: tuple[float, ...]) -> tuple[int, Pose]:
+        """The link index that carries URDF link ``name`` and the pose it must take for ``name``
+        to be at ``pos``/``orn`` (what pybullet's IK needs for a merged link)."""
+        rel = self._folded.get(name)
+        if rel is None:
+            return self.link[name], (tuple(pos), tuple(orn))
+        return self.link[name], p.multiplyTransforms(pos, orn, *p.invertTransform(*rel))
+
     def link_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """World (= base frame) position and 3x3 rotation of a link."""
-        ls = p.getLinkState(self.body, self.link[name], computeForwardKinematics=True, physicsClientId=self.cid)
-        return np.array(ls[4]), np.array(p.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
+        pos, orn = self.link_frame(name)
+        return np.array(pos), np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
 
     def gripper_axis(self, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Gripper base position, approach axis (z) and closing axis (y) in base frame."""

@@ -108,7 +108,7 @@ class Sim:
                 "head": Backdrop(self.world.wall, WALL_HALF, WALL_POS, WALL_RGBA, "cleared", axis=0, sign=-1.0),
             }
         self.timing["backdrop_frames"] = self.timing.get("backdrop_frames", 0)
-        self.robot = Robot(c, self.cfg.render)
+        self.robot = Robot(c, self.cfg.render, self.cfg.merge_fixed_links)
         self.grasper = Grasper(self.world, self.robot)
         self.pieces = Pieces(self.world)
         self.light = Light(self.sc.light)
