@@ -98,11 +98,17 @@ def operational_summary(data: dict[str, Any]) -> dict[str, Any]:
         shown = _achieved(data, "G6", a, b)
         pieces_shown = _sim(sev, "piece_shown", a, b + 1, role="verifier")
         thumbs = _sim(sev, "operator_satisfied", a, b + 1, role="verifier")
+        # pieces that came apart (fell over) during the visit before being shown: the verifier
+        # wants them no more (sim operators), they cannot be shown
+        shown_at = {e.get("detail", {}).get("piece"): e["tick"] for e in pieces_shown}
+        fell = {e.get("detail", {}).get("piece") for e in _sim(sev, "fell_apart", a, b + 1)
+                if shown_at.get(e.get("detail", {}).get("piece"), 10**9) > e["tick"]}
         stages["verifier_shown_stored_pieces"] = {
             # thumbs-up (the verifier saw every piece stored when it came) and the robot's G6
-            "ok": bool(thumbs) and len(pieces_shown) >= max(1, stored_before) and bool(shown),
-            "present": [a, b], "stored_at_arrival": stored_before, "G6_achieved": len(shown),
-            "pieces_shown": len(pieces_shown), "thumbs_up": thumbs[0]["tick"] if thumbs else None,
+            "ok": bool(thumbs) and len(pieces_shown) >= max(1, stored_before - len(fell)) and bool(shown),
+            "present": [a, b], "stored_at_arrival": stored_before, "came_apart": len(fell),
+            "G6_achieved": len(shown), "pieces_shown": len(pieces_shown),
+            "thumbs_up": thumbs[0]["tick"] if thumbs else None,
         }
     if collector:
         a, b = collector[0]

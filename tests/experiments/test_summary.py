@@ -79,3 +79,18 @@ def test_a_piece_that_fell_apart_and_was_assembled_again_counts_once() -> None:
     data = _data()
     data["sim_events"] += [_sev(50, "fell_apart", piece="g1"), _sev(55, "assembled", piece="g1", orange="o1")]
     assert count_summary(data)["assembled"] == 1
+
+
+def test_a_stored_piece_that_came_apart_during_the_verifier_s_visit_is_not_required() -> None:
+    """Two pieces stored at arrival, one fell apart before it was shown: the verifier's
+    thumbs-up for the other one is the stage (the simulator's verifier wants it no more)."""
+    d = _data()
+    for t in d["ticks"][5:]:
+        t["stored"] = 2
+    assert not operational_summary(d)["stages"]["verifier_shown_stored_pieces"]["ok"]
+    d["sim_events"].append(_sev(12, "fell_apart", piece="g2"))
+    st = operational_summary(d)["stages"]["verifier_shown_stored_pieces"]
+    assert st["ok"] and st["came_apart"] == 1, st
+    # one that came apart after it was shown still had to be shown
+    d["sim_events"][-1] = _sev(16, "fell_apart", piece="g1")
+    assert not operational_summary(d)["stages"]["verifier_shown_stored_pieces"]["ok"]
