@@ -7,8 +7,9 @@ Runs the simulator in-process (services/sim_baxter/sim.py, no bus) exactly as th
 does per tick: 10 sensor periods of physics_hz / 10 physics steps with proprioception encoded, the
 scenario logic, both cameras rendered and encoded, ground truth encoded. Figures of the
 variants (``before``: 240 Hz physics, 50 solver iterations, the floor drawn in the ceiling frame; ``drawn``:
-``fast`` with the table and the wall drawn instead of filled in (session 3's defaults); ``fast`` and
-``full``: the defaults in each render mode) are measured side by side in one run.
+``fast`` with the table and the wall drawn instead of filled in (session 3's defaults); ``unmerged``: ``fast``
+with the URDF's fixed links not merged (session 4's robot); ``fast`` and ``full``: the defaults in each
+render mode; ``fast60``: ``fast`` at the operational run's 60 Hz) are measured side by side in one run.
 """
 
 from __future__ import annotations
@@ -144,7 +145,10 @@ def main() -> None:
                             cull_unseen=False, fill_backdrops=False),
         # session 3's defaults: the table and the wall drawn (not filled in as backdrops)
         "drawn": SimConfig(scenario=args.scenario, render="fast", fill_backdrops=False),
+        # session 4's robot: the URDF's 56 links, fixed ones not merged
+        "unmerged": SimConfig(scenario=args.scenario, render="fast", merge_fixed_links=False),
         "fast": SimConfig(scenario=args.scenario, render="fast"),
+        "fast60": SimConfig(scenario=args.scenario, render="fast", physics_hz=60),  # the operational run's
         "full": SimConfig(scenario=args.scenario, render="full"),
     }
     sims, load = {}, {}
@@ -154,7 +158,8 @@ def main() -> None:
         load[label] = time.perf_counter() - t0
     for label, cfg in variants.items():
         print(f"#   {label}: render {cfg.render}, physics {cfg.physics_hz} Hz, {cfg.solver_iterations} solver "
-              f"iterations, cull_unseen {cfg.cull_unseen}, fill_backdrops {cfg.fill_backdrops}")
+              f"iterations, cull_unseen {cfg.cull_unseen}, fill_backdrops {cfg.fill_backdrops}, "
+              f"merge_fixed_links {cfg.merge_fixed_links}")
     res: dict[str, dict[str, list[float]]] = {m: {} for m in sims}
     for _ in range(args.blocks):
         for render, sim in sims.items():
@@ -167,12 +172,13 @@ def main() -> None:
                 r.setdefault(f"per tick: {k} (ms)", []).append(v * 1000)
     med = {m: {k: statistics.median(v) for k, v in r.items()} for m, r in res.items()}
     labels = list(sims)
-    print(f"{'':40s}" + "".join(f"{n:>10s}" for n in labels) + f"{'fast/before':>12s}{'fast/drawn':>12s}")
+    print(f"{'':40s}" + "".join(f"{n:>10s}" for n in labels) + f"{'fast/before':>12s}{'fast/drawn':>12s}"
+          f"{'fast/unmerged':>14s}")
     print(f"{'world build + URDF load (s, wall)':40s}" + "".join(f"{load[n]:10.2f}" for n in labels))
     for k in med["fast"]:
-        b, f, d = med["before"][k], med["fast"][k], med["drawn"][k]
+        b, f, d, u = med["before"][k], med["fast"][k], med["drawn"][k], med["unmerged"][k]
         print(f"{k:40s}" + "".join(f"{med[n][k]:10.1f}" for n in labels) + f"{f / b if b else 0:12.2f}"
-              f"{f / d if d else 0:12.2f}")
+              f"{f / d if d else 0:12.2f}{f / u if u else 0:14.2f}")
     period = SimConfig().tick_period
     for label, key in (("real-time factor, CPU", "per tick: tick (ms)"), ("real-time factor, wall", "per tick: wall (ms)")):
         print(f"{label:40s}" + "".join(f"{period * 1000 / med[n][key]:10.2f}" for n in labels))
