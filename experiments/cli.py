@@ -64,6 +64,8 @@ def run(argv: list[str]) -> int:
     summary.update(
         seed=seed, complete=result.complete, steps_done=result.steps_done,
         wall_seconds=round(result.wall_seconds, 1), real_time_factor=round(result.rtf, 2),
+        startup_seconds=round(result.startup_seconds, 1),
+        real_time_factor_ticking=round(result.rtf_ticking, 2),  # start-up and shutdown left out
         run_dir=str(run_dir), mcap=str(run_dir / "run.mcap") if exp.record else None,
     )
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))

@@ -51,11 +51,20 @@ class RunResult:
     timeline: Timeline
     experiment: ExperimentFile
     overrides: dict[str, list[str]] = field(default_factory=dict)
+    startup_seconds: float = 0.0  # wall from starting the stack to the first tick seen
+    ticking_seconds: float = 0.0  # wall from the first tick seen to the last
+    ticks_timed: int = 0  # ticks in ticking_seconds
 
     @property
     def rtf(self) -> float:
-        """Real-time factor: robot seconds per wall second (tick period 1 s)."""
+        """Real-time factor: robot seconds per wall second (tick period 1 s), start-up and
+        shutdown included."""
         return self.steps_done / self.wall_seconds if self.wall_seconds else 0.0
+
+    @property
+    def rtf_ticking(self) -> float:
+        """Real-time factor while the stack ticks: start-up and shutdown left out."""
+        return self.ticks_timed / self.ticking_seconds if self.ticking_seconds > 0 else 0.0
 
 
 def load_experiment(path: str | Path, overrides: list[str] | None = None) -> ExperimentFile:
@@ -127,9 +136,14 @@ def run_experiment(
             obs = Observer(bus)
             bar = _progress(steps, exp.name, seed) if progress else None
             deadline = t0 + exp.wall_timeout
-            last_tick = -1
+            last_tick = first_tick = -1
+            first_at = last_at = t0
             while time.monotonic() < deadline:
-                last_tick = obs.wait_tick(max(last_tick + 1, 0), timeout=2.0)
+                seen, last_tick = last_tick, obs.wait_tick(max(last_tick + 1, 0), timeout=2.0)
+                if last_tick > seen:  # a new tick: when it came
+                    last_at = time.monotonic()
+                    if first_tick < 0:
+                        first_tick, first_at = last_tick, last_at
                 if bar is not None:
                     bar.n = max(0, min(last_tick + 1, steps))
                     bar.refresh()
@@ -148,7 +162,9 @@ def run_experiment(
     finally:
         stop_stack(run_dir)
     wall = time.monotonic() - t0
-    result = RunResult(run_dir, max(done, 0), done >= steps, wall, timeline, exp, service_sets)
+    result = RunResult(run_dir, max(done, 0), done >= steps, wall, timeline, exp, service_sets,
+                       startup_seconds=first_at - t0, ticking_seconds=last_at - first_at,
+                       ticks_timed=max(0, last_tick - first_tick))
     (run_dir / "timeline.json").write_text(json.dumps(timeline.to_data()))
     return result
 

@@ -37,6 +37,9 @@ def test_operational_short_run_assembles_and_restores_the_light(tmp_path: Path) 
     sets = {"sim_baxter": ["operators=[]"]}  # the light decays and the energy drive takes over at ~50
     result = run_experiment(exp, tmp_path / "op", seed=3, service_sets=sets, progress=False, steps=75)
     assert result.complete, f"only {result.steps_done} steps; logs in {tmp_path / 'op' / 'logs'}"
+    # the real-time factor while ticking leaves start-up (and shutdown) out
+    assert result.startup_seconds > 0 and result.ticks_timed >= 70
+    assert result.rtf_ticking > result.rtf > 0
     data = result.timeline.to_data()
     assert len(data["ticks"]) >= 75
     # the task drive leads at the start and the assembly chain makes progress
