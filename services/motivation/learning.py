@@ -19,7 +19,9 @@ once, so it counts from the next step, and written to LTM, so it survives a rest
    (stepping stones, section 3.3). An unlocking within ``self_window`` steps of a change of
    the robot's own body state (``self_vars``: it put a piece down, grasped one) is its own
    doing and teaches nothing (an operator who happened to arrive then did not free the
-   gripper).
+   gripper). A is only a goal whose context held as it was reached (one the robot could have
+   pursued then): the switch's G4, "the light jumped", reached by the helper's hand after the
+   button's removal, is no means of the robot's.
 2. Goals for a drive. When a drive of a kind in ``goal_drive_kinds`` is reduced while the
    robot was not pursuing a goal of that drive and no goal of that drive was reached in the
    last ``explain_window`` steps, the change of the percept that came with the reduction
@@ -148,6 +150,18 @@ class Learner:
         drives = graph.goal_drives(gid)
         return bool(drives) and drives <= set(self.cfg.exclude_drives)
 
+    @staticmethod
+    def _could_pursue(view: StepView, gid: str) -> bool:
+        """Was ``gid``'s context true at the previous step (could the robot have pursued it
+        as it came about)? A goal reached while its context ruled it out is a side effect,
+        no means the robot has: G4 (the switch, "the light jumped") reached by the helper
+        who turned the light on after the button's removal, perceived a step after the
+        helper (G3), was taken for what brought the bricks (G8 -> G4)."""
+        i = view.index.get(gid)
+        if i is None or not bool(view.known_prev[i]):
+            return True
+        return bool(view.prev_ok[i])
+
     def step(
         self,
         tick: int,
@@ -164,7 +178,7 @@ class Learner:
             return out
         w = self.cfg.subgoal_window
         for gid in achieved_rising:
-            if not self._serves_only_excluded(graph, gid):
+            if not self._serves_only_excluded(graph, gid) and self._could_pursue(view, gid):
                 self.recent.append((tick, gid))
         while self.recent and self.recent[0][0] < tick - max(w, self.cfg.explain_window):
             self.recent.popleft()

@@ -117,6 +117,23 @@ def test_a_helper_called_for_light_who_refills_the_table_just_emptied_teaches_g3
     assert [(e.detail["src"], e.detail["dst"]) for e in learned] == [("G8", "G3")], learned
 
 
+def test_a_goal_reached_while_its_context_ruled_it_out_is_not_what_brought_the_bricks():
+    """After the button's removal the helper, called for light, turns the light on: G4's
+    predicate (the light jumped) holds, a step after the helper is seen (G3) and as the new
+    bricks are: G3 is learned for G8, not G4, which the robot could not pursue then (run
+    h1-d-9 learned G8 -> G4)."""
+    r = Runner(motivation())
+    r.steps(3)
+    empty = {"button_present": 0.0, "light": 0.3, "bricks_on_table": 0.0, "brick_to_assemble": 0.0}
+    r.steps(4, **empty)
+    arrive = r.step(**dict(empty, human_present=1.0))
+    assert any(e.kind == "goal_achieved" and e.goal_id == "G3" for e in arrive.events)
+    res = r.step(button_present=0.0, human_present=1.0, light=1.0, bricks_on_table=4.0, brick_to_assemble=1.0)
+    assert any(e.kind == "goal_achieved" and e.goal_id == "G4" for e in res.events)
+    learned = [(e.detail["src"], e.detail["dst"]) for e in arrive.events + res.events if e.kind == "edge_learned"]
+    assert learned == [("G8", "G3")], learned
+
+
 def test_reachability_contexts_walk_the_chain_to_the_next_reachable_step():
     """With a reachability precondition on each goal of the chain, the most activated
     available goal is always the next step towards G7."""
