@@ -35,7 +35,10 @@ supply:
   region_size: [0.12, 0.12]
   keep: {green_brick: 1, orange_brick: 1}
   refill_delay_ticks: 3   # ...replaced 3 ticks after it was taken
-  helper_refill: 2        # pairs the helper brings when asked and no brick is left
+  # pairs the helper brings when asked and no brick is left: one (choice: at our ~20-30 steps a
+  # piece, two pairs brought by a helper called for light just as the bricks ran out lasted to
+  # step 400, and the robot never ran out, explored or asked again: runs h1-d-8s, h1-e-2s)
+  helper_refill: 1
 operators:
   - role: verifier
     arrive: {min: 80, max: 92}
