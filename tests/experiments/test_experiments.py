@@ -65,7 +65,7 @@ def test_operational_short_run_assembles_and_restores_the_light(tmp_path: Path) 
 
 # learning from the robot's own chance effects is stochastic (the stack's threads answer each
 # tick in their own order): in 240 steps the push was reached fewer than 3 times in 2 of 6 runs
-# of session 5 (both in one CI run with another stack beside it), 0 of 5 alone. Up to 3 tries.
+# of session 5 (both in one CI run with another stack beside it); alone it passed 3 of 3. Up to 3 tries.
 @pytest.mark.flaky(reruns=2, reruns_delay=2)
 def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) -> None:
     exp = load_experiment(EXPERIMENTS["bootstrap"])
