@@ -37,6 +37,24 @@ def write_scenario(tmp: Path, base: str = "bootstrap", **over: object) -> Path:
     return out
 
 
+def in_process_sim(tmp: Path, **over: object):  # noqa: ANN201 - a services.sim_baxter.sim.Sim
+    """The operational scenario (top-level fields replaced) in a Sim of this process, no cameras."""
+    from services.sim_baxter.config import SimConfig
+    from services.sim_baxter.scenario import load_scenario
+    from services.sim_baxter.sim import Sim
+
+    return Sim(SimConfig(cameras=False), load_scenario(write_scenario(tmp, "operational", **over)))
+
+
+def tick_sim(sim, n: int = 1) -> None:  # noqa: ANN001
+    """Advance an in-process Sim ``n`` ticks as the service does (samples, then the tick's logic)."""
+    for _ in range(n):
+        sim.tick += 1
+        for _ in range(sim.samples_per_tick):
+            sim.sample()
+        sim.end_tick()
+
+
 class Driver:
     """Drives a lockstep sim whose ``ack_from`` is ``[service]``: one ``step`` = one tick."""
 

@@ -9,32 +9,15 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as p
-import yaml
 
 from motive.regions import area_containing
-from services.sim_baxter.config import SimConfig
-from services.sim_baxter.scenario import load_scenario
 from services.sim_baxter.sim import Sim
 from services.sim_baxter.world import TABLE_TOP
+from tests.sim_baxter.helpers import in_process_sim as _sim
+from tests.sim_baxter.helpers import tick_sim as _tick
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "experiments" / "scenarios"
 SIDE = [math.sin(math.pi / 4), 0.0, 0.0, math.cos(math.pi / 4)]  # 90 deg about x: local z -> world -y
-
-
-def _sim(tmp_path: Path, **over: object) -> Sim:
-    data = yaml.safe_load((SCENARIOS / "operational.yaml").read_text())
-    data.update(over)
-    path = tmp_path / "sc.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return Sim(SimConfig(cameras=False), load_scenario(path))
-
-
-def _tick(sim: Sim, n: int = 1) -> None:
-    for _ in range(n):
-        sim.tick += 1
-        for _ in range(sim.samples_per_tick):
-            sim.sample()
-        sim.end_tick()
 
 
 def _place(sim: Sim, name: str, x: float, y: float, z: float | None = None,

@@ -14,6 +14,8 @@ from services.sim_baxter.config import SimConfig
 from services.sim_baxter.scenario import ScenarioError, load_scenario, scenario_path
 from services.sim_baxter.sim import Sim
 from services.sim_baxter.world import TABLE_TOP
+from tests.sim_baxter.helpers import in_process_sim as _sim
+from tests.sim_baxter.helpers import tick_sim as _tick
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "experiments" / "scenarios"
 
@@ -41,22 +43,6 @@ def test_scenario_errors_name_the_field(tmp_path: Path, patch, field: str) -> No
         load_scenario(path)
     assert exc.value.field.startswith(field), str(exc.value)
     assert "bad.yaml" in str(exc.value)
-
-
-def _sim(tmp_path: Path, **over: object) -> Sim:
-    data = yaml.safe_load((SCENARIOS / "operational.yaml").read_text())
-    data.update(over)
-    path = tmp_path / "sc.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return Sim(SimConfig(cameras=False), load_scenario(path))
-
-
-def _tick(sim: Sim, n: int = 1) -> None:
-    for _ in range(n):
-        sim.tick += 1
-        for _ in range(sim.samples_per_tick):
-            sim.sample()
-        sim.end_tick()
 
 
 def _place(sim: Sim, name: str, x: float, y: float, z: float | None = None) -> None:
