@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import pybullet as p
 
+from motive.regions import in_footprint
 from services.sim_baxter.world import TABLE_TOP, Obj, World
 
 SNAP_XY = 0.6  # fraction of the brick width: max horizontal offset to snap
@@ -108,7 +109,7 @@ class Pieces:
             op = self._pos(self.world.objects[orange])
             d = [op[i] - gp[i] for i in range(3)]
             n = math.sqrt(sum(v * v for v in d))
-            if n < 1e-6 or d[2] / n >= up or any(self._inside(b, gp) for b in baskets):
+            if n < 1e-6 or d[2] / n >= up or any(self.inside(b, gp) for b in baskets):
                 continue
             self.forget(green)
             out.append(green)
@@ -132,9 +133,8 @@ class Pieces:
             p.setCollisionFilterPair(green.body, orange.body, -1, -1, 1, physicsClientId=self.cid)
 
     # --- where pieces are ------------------------------------------------------
-    def _inside(self, area: Obj, pos: tuple[float, ...], margin: float = 0.0) -> bool:
-        ap = self._pos(area)
-        return abs(pos[0] - ap[0]) <= area.size[0] / 2 - margin and abs(pos[1] - ap[1]) <= area.size[1] / 2 - margin
+    def inside(self, area: Obj, pos: tuple[float, ...], margin: float = 0.0) -> bool:
+        return in_footprint(pos, self._pos(area), area.size, margin)
 
     def pieces(self) -> list[str]:
         return [g for g, (o, _) in self.welds.items() if g in self.world.objects and o in self.world.objects]
@@ -151,7 +151,7 @@ class Pieces:
                 continue
             obj = self.world.objects[g]
             pos = self._pos(obj)
-            if self.on_table(pos, obj.size[2]) and any(self._inside(a, pos) for a in areas):
+            if self.on_table(pos, obj.size[2]) and any(self.inside(a, pos) for a in areas):
                 out.append(g)
         return out
 
@@ -165,7 +165,7 @@ class Pieces:
             pos = self._pos(self.world.objects[g])
             for b in baskets:
                 bz = self._pos(b)[2]
-                if self._inside(b, pos, 0.005) and bz < pos[2] < bz + b.size[2] + 0.04:
+                if self.inside(b, pos, 0.005) and bz < pos[2] < bz + b.size[2] + 0.04:
                     out.append(g)
         return out
 
@@ -180,7 +180,7 @@ class Pieces:
             pos = self._pos(o)
             if pos[2] < TABLE_TOP:  # fell off the table
                 continue
-            if any(self._inside(b, pos) for b in baskets):
+            if any(self.inside(b, pos) for b in baskets):
                 continue
             out.append(o.name)
         return out
@@ -203,7 +203,7 @@ class Pieces:
         areas = self.world.by_class(cls)
         return [o.name for o in self.world.objects.values()
                 if o.cls in ("green_brick", "orange_brick") and o.name not in held
-                and any(self._inside(a, self._pos(o)) for a in areas)]
+                and any(self.inside(a, self._pos(o)) for a in areas)]
 
     def no_pair(self) -> bool:
         """The helper's "no bricks": the single bricks the robot can still assemble lack a

@@ -26,7 +26,7 @@ from motive.messages import (
     SimTruth,
     TruthObject,
 )
-from motive.regions import AREAS, area_containing
+from motive.regions import AREAS
 from services.sim_baxter import humans, operators
 from services.sim_baxter.backdrop import Backdrop
 from services.sim_baxter.cameras import Camera, Frame
@@ -347,13 +347,11 @@ class Sim:
         forgotten)."""
         others = [p.getBasePositionAndOrientation(o.body, physicsClientId=self.cid)[0]
                   for o in self.world.objects.values() if o.cls not in AREAS]
-        areas = [(o.cls, p.getBasePositionAndOrientation(o.body, physicsClientId=self.cid)[0],
-                  [v + 2 * area_margin for v in o.size[:2]])
-                 for o in self.world.objects.values() if o.cls in AREAS]
+        areas = [o for o in self.world.objects.values() if o.cls in AREAS]
         for _ in range(30):
             x = center[0] + self.rng.uniform(-size[0] / 2, size[0] / 2)
             y = center[1] + self.rng.uniform(-size[1] / 2, size[1] / 2)
-            if area_containing((x, y), areas):
+            if any(self.pieces.inside(a, (x, y), -area_margin) for a in areas):
                 continue
             if all((x - q[0]) ** 2 + (y - q[1]) ** 2 >= clearance ** 2 for q in others):
                 return x, y
