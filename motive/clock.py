@@ -4,10 +4,56 @@ from __future__ import annotations
 
 import threading
 import time
+from typing import Any, TypeVar
 
-from motive.bus import Bus, Received
+from motive.bus import Bus, Latest, Received
 from motive.keys import CLOCK, CLOCK_ACK
 from motive.messages import Clock, ClockAck
+
+M = TypeVar("M")
+
+# s of robot time: a sample stamped within this of the tick's end is its last (sensor periods are 0.1 s)
+TICK_END_TOLERANCE = 1e-3
+
+
+def tick_end(clock: Clock) -> float | None:
+    """The robot time of ``clock``'s last sensor sample in lockstep (its ``sim_time``), else None.
+
+    In lockstep the robot side publishes every sample of tick k, the last stamped at the
+    clock's ``sim_time``, before ``clock`` k; a realtime robot keeps streaming.
+    """
+    return float(clock.sim_time) if clock.mode == "lockstep" else None
+
+
+def is_sample_of(msg: Any, tick: int, end: float | None = None) -> bool:
+    """Whether ``msg`` is tick ``tick``'s sample: stamped ``tick`` or later and, given the
+    tick's ``end`` (:func:`tick_end`), the tick's last sample if it carries a ``stamp``."""
+    if msg is None or msg.tick < tick:
+        return False
+    if end is None or msg.tick > tick:
+        return True
+    stamp = getattr(msg, "stamp", None)
+    return stamp is None or stamp >= end - TICK_END_TOLERANCE
+
+
+def wait_sample(latest: Latest[M], tick: int, deadline: float, end: float | None = None,
+                stop: threading.Event | None = None) -> tuple[M | None, bool]:
+    """Wait until ``deadline`` (``time.monotonic``) for tick ``tick``'s sample of ``latest``.
+
+    Returns the newest sample and whether it is the one waited for (:func:`is_sample_of`).
+    Subscriptions run in threads of their own, so a stream's first sample of tick k can be
+    seen before its last one, or after the clock: taking the first seen made a lockstep run's
+    percepts depend on the machine's load.
+    """
+    while True:
+        seq = latest.seq  # before the read, so a sample arriving in between ends the wait at once
+        m = latest.get()
+        if is_sample_of(m, tick, end):
+            return m, True
+        left = deadline - time.monotonic()
+        if left <= 0 or (stop is not None and stop.is_set()):
+            return m, False
+        latest.wait(min(left, 0.2), after_seq=seq)
 
 
 class ClockFollower:

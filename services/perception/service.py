@@ -21,6 +21,7 @@ from collections import Counter
 import cv2
 
 from motive.bus import Latest, Received
+from motive.clock import tick_end, wait_sample
 from motive.keys import CAMERA_IMAGE, CAMERA_INFO, CLOCK, GRIPPER, JOINTS, PERCEPT, RANGE
 from motive.messages import Clock
 from motive.service import Service
@@ -71,23 +72,16 @@ class PerceptionService(Service[Config]):
         p = self.config.primary
         return ["ceiling", "ceiling_info", "head", "head_info", "joints", f"gripper_{p}", f"range_{p}"]
 
-    def _gather(self, k: int, stop: threading.Event) -> dict[str, object]:
+    def _gather(self, clk: Clock, stop: threading.Event) -> dict[str, object]:
         deadline = time.monotonic() + self.config.wait_timeout
+        end = tick_end(clk)
         for name in self._wait_for():
-            holder = self.src[name]
-            while not stop.is_set():
-                msg = holder.get()
-                if msg is not None and msg.tick >= k:
-                    break
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    break
-                holder.wait(min(left, 0.1), after_seq=holder.seq)
+            wait_sample(self.src[name], clk.tick, deadline, end, stop)
         return {name: h.get() for name, h in self.src.items()}
 
     def process(self, clk: Clock, stop: threading.Event) -> None:
         k = clk.tick
-        got = self._gather(k, stop)
+        got = self._gather(clk, stop)
         stale: list[str] = []
         limit = self.config.stale_ticks
 

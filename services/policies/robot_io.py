@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from motive.bus import Bus, QueryError
-from motive.clock import ClockFollower
+from motive.clock import ClockFollower, tick_end, wait_sample
 from motive.keys import (
     CLOCK,
     CMD_GRIPPER,
@@ -65,6 +65,7 @@ class RobotIO:
         self._prev_tool: np.ndarray | None = None
         self._prev_tick = -1
         self.period = 1.0
+        self.tick_end: float | None = None  # robot time of the tick's last sensor sample (lockstep)
         self.stale_counts: dict[str, int] = {}
         self.novelty_failures = 0
         self.last_q: np.ndarray | None = None
@@ -78,22 +79,13 @@ class RobotIO:
         for newer in self.clock_inbox.drain():
             item = newer
         self.period = float(item.msg.tick_period) or 1.0
+        self.tick_end = tick_end(item.msg)
         return int(item.msg.tick)
 
     def ack(self, tick: int) -> None:
         self.follower.ack(tick)
 
     # --- inputs -----------------------------------------------------------------------
-    def _wait(self, latest, tick: int, deadline: float):
-        while True:
-            m = latest.get()
-            if m is not None and m.tick >= tick:
-                return m, True
-            left = deadline - time.monotonic()
-            if left <= 0:
-                return m, False
-            latest.wait(min(left, 0.2), after_seq=latest.seq)
-
     def arm_q(self, js) -> np.ndarray:
         if js is None:
             return self.kin.ready.copy()
@@ -103,16 +95,22 @@ class RobotIO:
     def observe(self, tick: int) -> Observation:
         deadline = time.monotonic() + self.input_timeout
         stale: list[str] = []
-        js, ok = self._wait(self.joints, tick, deadline)
+        js, ok = wait_sample(self.joints, tick, deadline, self.tick_end)
         if not ok:
             stale.append("joints")
+        gripper, ok = wait_sample(self.gripper, tick, deadline, self.tick_end)
+        if not ok:
+            stale.append("gripper")
+        range_, ok = wait_sample(self.range, tick, deadline, self.tick_end)
+        if not ok:
+            stale.append("range")
         percept: Percept | None
-        percept, ok = self._wait(self.percepts, tick, deadline)
+        percept, ok = wait_sample(self.percepts, tick, deadline)
         if not ok:
             stale.append("percept")
         mot: MotivationState | None = self.motivation.get()
         if self.wait_motivation and mot is not None:
-            mot, ok = self._wait(self.motivation, tick, deadline)
+            mot, ok = wait_sample(self.motivation, tick, deadline)
             if not ok:
                 stale.append("motivation")
         for s in stale:
@@ -125,7 +123,7 @@ class RobotIO:
             speed = float(np.linalg.norm(tool - self._prev_tool)) / self.period
         self._prev_tool, self._prev_tick = tool, tick
         return Observation(tick=tick, percept=percept, q=q, tool=tool, tool_speed=speed,
-                           gripper=self.gripper.get(), range=self.range.get(), motivation=mot, stale=stale)
+                           gripper=gripper, range=range_, motivation=mot, stale=stale)
 
     # --- outputs ----------------------------------------------------------------------
     def send(self, out: TickOutput, tick: int) -> None:
