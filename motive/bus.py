@@ -267,19 +267,23 @@ class Bus:
     def key(self, kd: KeyDef, **params: str) -> str:
         return self.keys.key(kd, **params)
 
-    def publisher(self, kd: KeyDef, **params: str) -> TypedPublisher[Any]:
-        """A (cached) publisher for ``kd`` with its QoS."""
+    def publisher(self, kd: KeyDef, lossless: bool = False, **params: str) -> TypedPublisher[Any]:
+        """A (cached) publisher for ``kd`` with its QoS.
+
+        ``lossless`` publishes a latest key reliably, blocking on congestion: a lockstep robot
+        side does so, since a sample dropped there changes what the run perceives.
+        """
         key = self.key(kd, **params)
         pub = self._publishers.get(key)
         if pub is None:
-            if kd.qos is QoS.LATEST:
+            if kd.qos is QoS.LATEST and not lossless:
                 zp = self.session.declare_publisher(
                     key,
                     congestion_control=zenoh.CongestionControl.DROP,
                     reliability=zenoh.Reliability.BEST_EFFORT,
                     express=True,
                 )
-            elif kd.qos is QoS.RELIABLE:
+            elif kd.qos in (QoS.RELIABLE, QoS.LATEST):
                 zp = self.session.declare_publisher(
                     key,
                     congestion_control=zenoh.CongestionControl.BLOCK,
@@ -292,8 +296,8 @@ class Bus:
             self._publishers[key] = pub
         return pub
 
-    def publish(self, kd: KeyDef, msg: Message, **params: str) -> None:
-        self.publisher(kd, **params).put(msg)
+    def publish(self, kd: KeyDef, msg: Message, lossless: bool = False, **params: str) -> None:
+        self.publisher(kd, lossless, **params).put(msg)
 
     def publish_raw(self, key: str, payload: bytes) -> None:
         """Publish bytes on a concrete key (recorder replay and tests of bad input only)."""

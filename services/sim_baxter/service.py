@@ -55,6 +55,8 @@ class SimService(Service[SimConfig]):
         self.grip_box = bus.inbox(K.CMD_GRIPPER, 1000, ordered=True, side="*")
         self.say_box = bus.inbox(K.CMD_SAY, 1000, ordered=True)
         self.acks = AckCollector(bus, config.ack_from) if config.mode == "lockstep" else None
+        # lockstep: every sample reaches every reader (a dropped one made the run depend on load)
+        self.lossless = config.mode == "lockstep"
         bus.queryable(K.SIM_RESET, self._on_reset)
         self.clock_pub = bus.publisher(K.CLOCK)
         self.truth_pub = bus.publisher(K.SIM_TRUTH)
@@ -107,14 +109,14 @@ class SimService(Service[SimConfig]):
     # --- publishing ---------------------------------------------------------
     def publish_proprio(self, tick: int) -> None:
         for kind, msg, params in self.sim.proprio(tick):
-            self.bus.publish(_SENSOR_KEY[kind], msg, **params)
+            self.bus.publish(_SENSOR_KEY[kind], msg, self.lossless, **params)
 
     def publish_tick(self, tick: int) -> None:
         if self.config.cameras:
             # the head frame first: perception searches it for humans while the ceiling renders
             for info, img in self.sim.render_each(tick, ("head", "ceiling")):
-                self.bus.publish(K.CAMERA_INFO, info, camera=info.camera)
-                self.bus.publish(K.CAMERA_IMAGE, img, camera=img.camera)
+                self.bus.publish(K.CAMERA_INFO, info, self.lossless, camera=info.camera)
+                self.bus.publish(K.CAMERA_IMAGE, img, self.lossless, camera=img.camera)
         for ev in self.sim.take_events():
             self.events_pub.put(ev)
         self.truth_pub.put(self.sim.truth(tick))
