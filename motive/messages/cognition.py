@@ -73,6 +73,9 @@ class MotivationState(Message):
     selected_drive: str
     reason: str
     achieved: list[str] = []  # goals whose predicate holds in this percept
+    # the LTM's change seq once motivation's writes up to this tick are committed (0: no LTM);
+    # a reader that acts on this state with LTM knowledge first follows the changes up to it
+    ltm_seq: int = 0
 
 
 class MotivationEvent(Message):

@@ -20,6 +20,9 @@ class MotivationConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True)
     graph: Literal["ltm", "file"] = "ltm"
     graph_file: str = "experiments/operational/ltm.yaml"  # for graph: file
     ltm_wait: float = 60.0  # s to wait for the LTM at start
+    # s wall: the step on Percept(k) waits this long for the executive's world-model error of k-1
+    # (only once errors have been heard) and for its own LTM writes to commit
+    input_timeout: float = 2.0
     # activation factor per goal -> sub-goal edge, in (0, 1). 0.95: after G8 -> G3 is learned,
     # G3 gets 0.85 * 0.95^4 = 0.69 from the task drive, above a fully active novelty drive
     # (0.6), so asking a human wins when the bricks run out again (4.3.4)

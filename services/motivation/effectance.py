@@ -157,6 +157,7 @@ class Effectance:
         self._lock = threading.Lock()
         self._errors: deque[tuple[int, float]] = deque(maxlen=64)
         self.received = 0
+        self.late = 0  # steps that went on without the previous tick's error (it came too late)
         self.effects = [(e, compile_expr(e.when)) for e in cfg.effects]
         for e in cfg.effects:
             for part in e.region:
@@ -169,12 +170,17 @@ class Effectance:
 
     # --- prediction error ----------------------------------------------------------------
     def on_error(self, msg: WorldModelError) -> None:
-        """From the bus thread."""
+        """An error the executive reported (applied by the service between steps)."""
         if not math.isfinite(msg.error) or msg.error < 0:
             raise ValueError(f"prediction error must be finite and >= 0, got {msg.error}")
         with self._lock:
             self._errors.append((msg.tick, float(msg.error)))
             self.received += 1
+
+    def has_error(self, tick: int) -> bool:
+        """Whether the error of ``tick`` or a later one is in (or none was ever heard)."""
+        with self._lock:
+            return self.received == 0 or any(t >= tick for t, _ in self._errors)
 
     def error_at(self, tick: int) -> float:
         with self._lock:

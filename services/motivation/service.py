@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from motive import keys as K
-from motive.bus import QueryRejected, Received
+from motive.bus import Inbox, QueryRejected
 from motive.config import ConfigError
 from motive.messages import NoveltyReply, NoveltyRequest, WorldModelError
 from motive.service import Service
@@ -68,7 +68,7 @@ class MotivationService(Service[MotivationConfig]):
         pub_state = self.bus.publisher(K.MOTIVATION_STATE)
         pub_events = self.bus.publisher(K.MOTIVATION_EVENTS)
         inbox = self.bus.inbox(K.PERCEPT, cfg.inbox)
-        self.bus.subscribe(K.WORLD_MODEL, self._on_world_model)
+        errors = self.bus.inbox(K.WORLD_MODEL, cfg.inbox)
         self.bus.queryable(K.MOTIVATION_NOVELTY, self._on_novelty)
         self.steps = 0
         self.failed = 0
@@ -81,6 +81,7 @@ class MotivationService(Service[MotivationConfig]):
             for ch in self.source.changes():
                 self.core.apply_change(ch)
             t0 = time.perf_counter()
+            self._take_errors(errors, r.msg.tick - 1, cfg.input_timeout)
             try:
                 res = self.core.step(r.msg)
             except Exception:  # a bad percept must not stop the service
@@ -88,11 +89,14 @@ class MotivationService(Service[MotivationConfig]):
                 self.log.exception("step failed on percept tick %d", r.msg.tick)
                 continue
             t1 = time.perf_counter()
+            # the state goes out once this step's LTM writes are committed, naming their change seq,
+            # so that the executive acts on it with the goals it made or retired (the same under any load)
+            if res.writes:
+                self.source.write(res.writes)
+            res.state.ltm_seq = self.source.flush(cfg.input_timeout)
             pub_state.put(res.state)
             for ev in res.events:
                 pub_events.put(ev)
-            if res.writes:
-                self.source.write(res.writes)
             self.steps += 1
             times.append(time.perf_counter() - t0)
             step_times.append(t1 - t0)
@@ -101,17 +105,35 @@ class MotivationService(Service[MotivationConfig]):
             k50, k99 = len(ts) // 2, int(0.99 * (len(ts) - 1))
             self.log.info(
                 "%d steps; step p50 %.3f ms p99 %.3f ms; step + publish p50 %.3f ms p99 %.3f ms"
-                " (last %d); %d failed", self.steps, ss[k50] * 1e3, ss[k99] * 1e3,
-                ts[k50] * 1e3, ts[k99] * 1e3, len(ts), self.failed,
+                " (last %d); %d failed; %d went on without the last world-model error; %d LTM"
+                " flushes timed out", self.steps, ss[k50] * 1e3, ss[k99] * 1e3,
+                ts[k50] * 1e3, ts[k99] * 1e3, len(ts), self.failed, self.core.effectance.late,
+                getattr(self.source, "flush_timeouts", 0),
             )
         if inbox.dropped:
             self.log.warning("%d percept(s) dropped: the inbox was full", inbox.dropped)
 
-    def _on_world_model(self, r: Received[WorldModelError]) -> None:
-        try:
-            self.core.effectance.on_error(r.msg)
-        except ValueError as exc:
-            self.log.warning("bad world model error on %s: %s", r.key, exc)
+    def _take_errors(self, errors: Inbox[WorldModelError], tick: int, timeout: float) -> None:
+        """Apply the world-model errors that came in, waiting (once any has been heard) for
+        the one of ``tick``: the executive sends it before acknowledging ``tick``, so it is
+        normally in; waiting makes the step the same under any load."""
+        eff = self.core.effectance
+        deadline = time.monotonic() + timeout
+        pending = errors.drain()
+        while True:
+            for r in pending:
+                try:
+                    eff.on_error(r.msg)
+                except ValueError as exc:
+                    self.log.warning("bad world model error on %s: %s", r.key, exc)
+            if eff.has_error(tick):
+                return
+            left = deadline - time.monotonic()
+            first = errors.get(timeout=left) if left > 0 else None
+            if first is None:
+                eff.late += 1
+                return
+            pending = [first, *errors.drain()]
 
     def _on_novelty(self, req: NoveltyRequest | None, key: str) -> NoveltyReply:
         if req is None:

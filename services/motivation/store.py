@@ -89,6 +89,10 @@ class FileSource:
     def write(self, ops: list[Any]) -> None:
         self.written += ops
 
+    def flush(self, timeout: float) -> int:
+        """Nothing to commit: no LTM, no change seq."""
+        return 0
+
     def changes(self) -> list[LtmChange]:
         return []
 
@@ -111,6 +115,10 @@ class LtmSource:
         self._changes: queue.Queue[LtmChange] = queue.Queue()
         self.failed = 0
         self.committed = 0
+        self.last_seq = 0  # the LTM's change seq after our last committed write
+        self.flush_timeouts = 0
+        self._pending = 0  # write batches queued and not yet answered
+        self._done = threading.Condition()
         self._follower = None
         self._thread = threading.Thread(target=self._writer, name="ltm-writer", daemon=True)
 
@@ -132,6 +140,7 @@ class LtmSource:
         else:
             raise RuntimeError(f"could not read the graph from LTM: {last}")
         self._follower = self.client.follow_changes(self._on_change, since=g.seq)
+        self.last_seq = g.seq
         self._thread.start()
         return GraphData(list(g.drives), list(g.goals), list(g.edges), g.seq)
 
@@ -140,11 +149,25 @@ class LtmSource:
             self._changes.put(ch)
 
     def register_drives(self, drives: list[DriveRef]) -> None:
-        self._writes.put([PutDrive(drive=d) for d in drives])
+        self.write([PutDrive(drive=d) for d in drives])
 
     def write(self, ops: list[Any]) -> None:
         if ops:
+            with self._done:
+                self._pending += 1
             self._writes.put(list(ops))
+
+    def flush(self, timeout: float) -> int:
+        """Wait until every queued write is answered; the LTM's change seq after them.
+
+        A write that failed (logged, counted) is not waited for again.
+        """
+        with self._done:
+            if not self._done.wait_for(lambda: self._pending == 0, timeout):
+                self.flush_timeouts += 1
+                log.warning("LTM writes not committed within %.1f s: %d batch(es) pending", timeout,
+                            self._pending)
+            return self.last_seq
 
     def _writer(self) -> None:
         from motive.bus import QueryError
@@ -154,11 +177,17 @@ class LtmSource:
             if ops is None:
                 return
             try:
-                self.client.write(ops)
+                reply = self.client.write(ops)
                 self.committed += len(ops)
+                with self._done:
+                    self.last_seq = max(self.last_seq, reply.last_seq)
             except QueryError as exc:
                 self.failed += len(ops)
                 log.error("LTM write of %d op(s) failed: %s", len(ops), exc)
+            finally:
+                with self._done:
+                    self._pending -= 1
+                    self._done.notify_all()
 
     def changes(self) -> list[LtmChange]:
         out = []

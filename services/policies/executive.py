@@ -406,7 +406,7 @@ class Executive:
         try:
             from services.policies.utility import UtilityModel
 
-            m = self.knowledge.client.get_model(model_id)
+            m = self.knowledge.model(model_id)
             lr = UtilityLearner(self.kin, goal_id, goal, self.cfg)
             lr.um = UtilityModel.from_model(m)
             lr.policy_id = model_id

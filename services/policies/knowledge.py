@@ -35,6 +35,8 @@ class Knowledge:
         self.loaded = threading.Event()
         self.write_failures = 0
         self.writes_done = 0
+        self.late = 0  # ticks that went on before the change feed reached the motivation state's seq
+        self._models: dict[str, Model] = {}  # models this executive wrote (the LTM may not have them yet)
         self._lock = threading.Lock()
         self._q: queue.Queue[Callable[[], Any] | None] = queue.Queue(1000)
         self._stop = threading.Event()
@@ -81,7 +83,23 @@ class Knowledge:
         self._submit(lambda: self.client.record_context(goal, policy, conditions, success, tick=tick))
 
     def put_model(self, model: Model) -> None:
+        self._models[model.id] = model
         self._submit(lambda: self.client.put_model(model))
+
+    def model(self, model_id: str) -> Model:
+        """A utility model: the one this executive wrote last, else the LTM's (a query)."""
+        m = self._models.get(model_id)
+        return m if m is not None else self.client.get_model(model_id)
+
+    def caught_up(self, seq: int, timeout: float) -> bool:
+        """Wait until the changes up to ``seq`` (a MotivationState's ``ltm_seq``) are applied."""
+        if not self.loaded.wait(timeout):
+            self.late += 1
+            return False
+        ok = self._follower is None or self._follower.wait_for(seq, timeout)
+        if not ok:
+            self.late += 1
+        return ok
 
     def put_policy(self, policy: Policy) -> None:
         self.policies[policy.id] = policy
@@ -110,6 +128,8 @@ class Knowledge:
                  len(self.contexts))
 
     def _on_change(self, ch: LtmChange) -> None:
+        if ch.writer == self.client.writer:  # our own writes: the cache has them already
+            return
         item = ch.item
         with self._lock:
             if isinstance(item, Goal):

@@ -40,6 +40,8 @@ class PoliciesService(Service[Config]):
 
     def run(self, stop: threading.Event) -> None:
         cfg = self.config
+        if self.knowledge is not None and not self.knowledge.loaded.wait(cfg.ltm_wait):
+            self.log.warning("LTM not loaded after %.0f s: starting without its goals", cfg.ltm_wait)
         while not stop.is_set():
             tick = self.io.next_tick(cfg.clock_timeout)
             if tick is None:
@@ -52,6 +54,10 @@ class PoliciesService(Service[Config]):
                 self.executive.reset_episode()
             try:
                 obs = self.io.observe(tick)
+                mot = obs.motivation
+                if self.knowledge is not None and mot is not None and mot.ltm_seq:
+                    # the goals motivation made or retired up to this state, at the same tick under any load
+                    self.knowledge.caught_up(mot.ltm_seq, cfg.input_timeout)
                 out = self.executive.step(obs, cfg.goal or None)
                 self.io.send(out, tick)
             except Exception:  # noqa: BLE001 - never miss an ack
@@ -65,6 +71,10 @@ class PoliciesService(Service[Config]):
                 self.log.exception("tick %d: world-model learning failed", tick)
 
     def close(self) -> None:
+        io, kn = self.io, self.knowledge
+        self.log.info("inputs late (ticks that went on with an older sample): %s; novelty queries failed: %d; "
+                      "ticks before the LTM changes caught up: %d", io.stale_counts or "none",
+                      io.novelty_failures, kn.late if kn is not None else 0)
         if self.knowledge is not None:
             for lr in self.executive.learners.values():
                 lr.store(self.knowledge)
