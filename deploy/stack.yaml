@@ -11,7 +11,8 @@ services:
   - service: ltm          # long-term memory first: the others read it at start
     set: ["seed=experiments/operational/ltm.yaml"]   # loaded only into an empty memory
   - service: sim_baxter   # robot side (clock master); the section 4.3 world
-    set: ["scenario=operational"]
+    # lockstep: tick 0 once every other service listens
+    set: ["scenario=operational", "start_after=[ltm,perception,motivation,policies]"]
   - service: perception
   - service: motivation
     set: ["drives=experiments/operational/drives.yaml"]

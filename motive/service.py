@@ -31,6 +31,9 @@ class Service(Generic[C]):
 
     name: ClassVar[str] = "service"
     Config: ClassVar[type[msgspec.Struct]]
+    # True: ``run`` declares the liveliness token itself (``bus.declare_health()``) once it listens,
+    # for a service that sets up in ``run``; a lockstep robot side starts tick 0 only then
+    declares_health_in_run: ClassVar[bool] = False
 
     def __init__(self, config: C, bus: Bus) -> None:
         self.config = config
@@ -133,7 +136,8 @@ def main(service_cls: type[Service[Any]], argv: list[str] | None = None) -> int:
     try:
         with Bus(bus_cfg, service_cls.name) as bus:
             service = service_cls(config, bus)
-            bus.declare_health()
+            if not service_cls.declares_health_in_run:
+                bus.declare_health()
             log.info("up on %s (%s)", bus.keys.prefix, ",".join(bus_cfg.connect))
             try:
                 service.run(stop)

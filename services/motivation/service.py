@@ -41,6 +41,7 @@ class MotivationService(Service[MotivationConfig]):
 
     name = "motivation"
     Config = MotivationConfig
+    declares_health_in_run = True  # once the graph is loaded and the percepts are subscribed
 
     def run(self, stop: threading.Event) -> None:
         cfg = self.config
@@ -70,6 +71,7 @@ class MotivationService(Service[MotivationConfig]):
         inbox = self.bus.inbox(K.PERCEPT, cfg.inbox)
         errors = self.bus.inbox(K.WORLD_MODEL, cfg.inbox)
         self.bus.queryable(K.MOTIVATION_NOVELTY, self._on_novelty)
+        self.bus.declare_health()
         self.steps = 0
         self.failed = 0
         times: deque[float] = deque(maxlen=10000)

@@ -40,6 +40,9 @@ class SimConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     merge_fixed_links: bool = True
     solver_iterations: int = 20  # constraint solver iterations per physics step (50: -27 % physics speed with the arm moving)
     ack_from: list[str] = msgspec.field(default_factory=lambda: ["policies"])  # lockstep acknowledgers
+    # lockstep: tick 0 waits (at most ack_timeout) for these services' liveliness as well as the
+    # acknowledgers', so that none misses it; a stack lists every service it runs
+    start_after: list[str] = msgspec.field(default_factory=list)
     ack_timeout: float = 30.0  # s wall: a missing ack becomes a logged stall, then the tick advances
     ack_republish: float = 3.0  # s wall: republish the current tick while its acks are missing
     watchdog_timeout: float = 5.0  # s robot time without a joint command -> arms hold position

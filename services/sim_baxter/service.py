@@ -145,7 +145,7 @@ class SimService(Service[SimConfig]):
         tick = 0
         if self.acks is not None and self.acks.required:
             # lockstep: start only once the acknowledgers listen, so tick 0 is not lost
-            missing = self.bus.wait_alive(self.acks.required, cfg.ack_timeout)
+            missing = self.bus.wait_alive(self.acks.required | set(cfg.start_after), cfg.ack_timeout)
             if missing:
                 self.log.warning("starting without %s alive", ",".join(sorted(missing)))
         self.publish_proprio(tick)
