@@ -16,6 +16,7 @@ class Config(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     novelty_timeout: float = 2.0
     ltm: bool = True  # use the LTM (goals, policies, contexts; records and models written back)
     ltm_timeout: float = 2.0  # s per LTM query attempt (in the background thread)
+    motivation_service: str = "motivation"  # its liveliness at the first tick: wait for its states ("" = never)
     ltm_wait: float = 60.0  # s: the first tick waits this long for the LTM's goals and policies
     goal: str = ""  # fixed goal instead of motivation's selected goal ("" = follow motivation)
     executive: ExecutiveConfig = msgspec.field(default_factory=ExecutiveConfig)

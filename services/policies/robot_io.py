@@ -2,7 +2,7 @@
 
 For tick k :meth:`RobotIO.observe` waits (at most ``input_timeout`` wall seconds in all)
 for the joint state stamped k, ``Percept(k)`` and, once a motivation service has been
-heard, ``MotivationState(k)``; what did not arrive is listed in ``Observation.stale`` and
+heard or found alive, ``MotivationState(k)``; what did not arrive is listed in ``Observation.stale`` and
 the newest older sample is used. :meth:`send` publishes the commands stamped k (an arm
 command every tick, for the watchdog), the statuses and the world-model error; the
 caller then acknowledges k. Reads only robot-side and cognitive keys, never ``sim/*``.
@@ -49,6 +49,7 @@ class RobotIO:
         self.bus, self.kin, self.side = bus, kin, side
         self.input_timeout = input_timeout
         self.wait_motivation = wait_motivation
+        self.motivation_expected = False  # wait for MotivationState(k) also before the first one came
         self.novelty_timeout = novelty_timeout
         self.clock_inbox = bus.inbox(CLOCK, maxsize=64)
         self.follower = ClockFollower(bus, ack_service)
@@ -109,7 +110,7 @@ class RobotIO:
         if not ok:
             stale.append("percept")
         mot: MotivationState | None = self.motivation.get()
-        if self.wait_motivation and mot is not None:
+        if self.wait_motivation and (mot is not None or self.motivation_expected):
             mot, ok = wait_sample(self.motivation, tick, deadline)
             if not ok:
                 stale.append("motivation")

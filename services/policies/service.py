@@ -49,6 +49,9 @@ class PoliciesService(Service[Config]):
             if tick == self.last_tick:  # the robot side said it again (our ack was late): re-ack
                 self.io.ack(tick)
                 continue
+            if self.last_tick < 0 and cfg.motivation_service:
+                # in lockstep the robot side started tick 0 once motivation listened: wait for its state
+                self.io.motivation_expected = cfg.motivation_service in self.bus.alive_services(timeout=0.5)
             if tick < self.last_tick:
                 self.log.info("clock went back %d -> %d: new episode", self.last_tick, tick)
                 self.executive.reset_episode()
