@@ -15,6 +15,12 @@ A frame too dark to tell colours apart (the light estimate below ``keep_in_dark_
 no evidence that a remembered object is gone: it is kept as long as the depth image still
 shows something at its height where it was (depth does not need visible light). Objects
 that first appear in the dark are not seen: their colour is unknown.
+
+A remembered brick whose place an assembled piece now covers (its centre within
+``absorbed_xy`` of the piece's, below its top) is not kept: it is part of that piece (an
+orange put on a green one; the orange released there), and its track ends. Kept, such a
+ghost read as a brick on the table (and a green one in the assembly area) for as long as
+the piece stood there, and as the thing under the open gripper when the piece was grasped.
 """
 
 from __future__ import annotations
@@ -24,7 +30,7 @@ import copy
 import cv2
 import numpy as np
 
-from services.perception.detectors import PIECES, SceneObject
+from services.perception.detectors import BRICKS, PIECES, SceneObject
 from services.perception.objects import CameraModel
 from services.perception.tracking import Tracker
 
@@ -61,8 +67,10 @@ def still_there(cam: CameraModel, depth: np.ndarray, pos: np.ndarray, margin: fl
 
 
 class SceneMemory:
-    def __init__(self, margin: float = 0.03, region_keep: float = 0.8, cover_above: float = 0.10) -> None:
+    def __init__(self, margin: float = 0.03, region_keep: float = 0.8, cover_above: float = 0.10,
+                 absorbed_xy: float = 0.025) -> None:
         self.margin = margin
+        self.absorbed_xy = absorbed_xy  # m: a brick this near a piece's centre, under it, is part of it
         self.region_keep = region_keep
         self.cover_above = cover_above  # a region is covered by what is this high over the table
         self.objects: dict[int, SceneObject] = {}
@@ -145,5 +153,22 @@ class SceneMemory:
                 o.held = False
                 tracker.touch(tid)
                 out.append(o)
+        out = self._drop_absorbed(out, seen, tracker)
         self.objects = {o.track_id: o for o in out if o.track_id >= 0}
+        return out
+
+    def _drop_absorbed(self, objs: list[SceneObject], seen: set[int], tracker: Tracker) -> list[SceneObject]:
+        """``objs`` less the kept (not seen, not held) bricks that lie under an assembled piece
+        (see module doc); their tracks end."""
+        pieces = [o for o in objs if o.cls == "assembled_piece" and not o.held]
+        out = []
+        for o in objs:
+            if o.track_id not in seen and not o.held and o.cls in BRICKS and any(
+                float(np.linalg.norm(p.position[:2] - o.position[:2])) <= self.absorbed_xy
+                and float(p.position[2]) > float(o.position[2]) + 0.5 * self.margin
+                for p in pieces
+            ):
+                tracker.tracks.pop(o.track_id, None)
+                continue
+            out.append(o)
         return out

@@ -138,7 +138,8 @@ class PerceptionCore:
         self.tracker = Tracker(cfg.tracking)
         self.attention = Attention(cfg.attention)
         self.grasp = GraspMemory(cfg.held_radius)
-        self.memory = SceneMemory(cfg.occlusion_margin, cfg.region_keep, cfg.region_cover_above)
+        self.memory = SceneMemory(cfg.occlusion_margin, cfg.region_keep, cfg.region_cover_above,
+                                  cfg.objects.assembled_xy_tol)
         self._count_history: dict[str, deque[float]] = {}
         self._singles = {n for n, c in cfg.objects.classes.items() if c.single}
         self.errors: Counter[str] = Counter()

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from services.perception.config import Config
+from services.perception.detectors import PIECES
 from services.perception.percept import PerceptionCore
 from tests.perception.helpers import gripper, joints, perceive
 from tests.perception.scenes import CEILING, TABLE_Z, World
@@ -142,3 +143,44 @@ def test_a_stored_piece_missed_for_a_frame_is_no_new_arrival(tmp_path: Path) -> 
             pc, _ = perceive(w, core=core, k=k, head=False)
         seen.append(pc.scalars["pieces_in_storage"])
     assert seen == [2.0, 2.0, 2.0, 3.0], seen
+
+
+def test_a_brick_that_became_part_of_a_piece_is_not_kept_under_it(tmp_path: Path) -> None:
+    """An orange brick put on a green one: the green's track is not detected any more (the
+    piece absorbs it) and the piece covers where it was. It is part of the piece, not a
+    brick hidden there: kept (Fig. 10 runs, session 6), the ghost green read as a green in
+    the assembly area and a brick on the table for as long as the piece stood there, and
+    the grasp memory took a stored piece's ghost orange for the thing under the gripper."""
+    core = PerceptionCore(Config())
+    with World(tmp_path) as w:  # a green brick in the assembly area, a loose orange beside
+        w.area("assembly_area", 0.72, -0.2, half=(0.07, 0.07))
+        w.brick("green_brick", 0.72, -0.2)
+        w.brick("orange_brick", 0.9, 0.1)
+        pc0, _ = perceive(w, core=core, k=0, head=False)
+    assert pc0.scalars["piece_in_assembly_area"] == 1.0 and pc0.scalars["bricks_on_table"] == 2.0
+    for k in (1, 2, 3, 4, 5):  # the orange is on the green now: one assembled piece
+        with World(tmp_path) as w:
+            w.area("assembly_area", 0.72, -0.2, half=(0.07, 0.07))
+            w.assembled(0.72, -0.2)
+            pc, _ = perceive(w, core=core, k=k, head=False)
+        assert [o.cls for o in pc.objects if o.cls in PIECES] == ["assembled_piece"], (k, pc.objects)
+        s = pc.scalars
+        assert s["assembled"] == 1.0 and s["piece_in_assembly_area"] == 0.0, k
+        assert s["bricks_on_table"] == 0.0 and s["brick_to_assemble"] == 0.0, k
+
+
+def test_a_brick_hidden_beside_a_piece_is_still_kept(tmp_path: Path) -> None:
+    """Only what lies under a piece is part of it: a brick the arm hides next to one stays."""
+    core = PerceptionCore(Config())
+    with World(tmp_path) as w:
+        w.assembled(0.80, -0.10)
+        w.brick("green_brick", 0.86, -0.10)
+        perceive(w, core=core, k=0, head=False)
+    with World(tmp_path) as w:
+        w.assembled(0.80, -0.10)
+        cx, cy = _over(0.86, -0.10, 0.25)
+        w.box("box", (0.03, 0.03, 0.02), (cx, cy, TABLE_Z + 0.25), rgb=ARM_RGB, truth=False)
+        pc, _ = perceive(w, core=core, k=1, head=False)
+    hidden = [o for o in pc.objects if o.pixels == 0]
+    assert [o.cls for o in hidden] == ["green_brick"], pc.objects
+    assert pc.scalars["bricks_on_table"] == 1.0
