@@ -13,7 +13,10 @@
   nearest the tip in xy within ``held_radius``) is remembered; when holding begins, that is
   the held object and its class is kept while holding lasts (from above, a lifted assembled
   piece shows only its orange top). A piece seen at the tip while holding is the held one
-  (excluded from the table counts); seen as an assembled piece, it upgrades the class.
+  (excluded from the table counts). Seen as an assembled piece when holding begins (the
+  object still where it lay), or with the green brick seen under its orange, it upgrades the
+  class; later, lifted, it does not: a single brick lifted by a brick's height shows what
+  a piece shows from above (its top two brick heights over the table).
   Holding with nothing remembered or seen: class ``unknown`` (neither piece scalar set).
 - ``counts``: the scene scalars of docs/contract.md section 4.
 """
@@ -127,7 +130,8 @@ class GraspMemory:
             if o.cls in PIECES and np.linalg.norm(o.position - tip) <= self.radius
         ]
         seen = min(near, key=lambda x: x[0])[1] if near else None
-        if not self._holding:  # holding just began
+        began = not self._holding
+        if began:  # holding just began
             if self._cand is not None:
                 self.held_id, self.held_cls = self._cand
             elif seen is not None:
@@ -136,8 +140,10 @@ class GraspMemory:
                 self.held_id, self.held_cls = -1, "unknown"
         if seen is not None:
             seen.held = True
-            if seen.cls == "assembled_piece" or self.held_cls == "unknown":
-                self.held_cls = seen.cls  # seen assembled in the hand: that is more than memory
+            # seen assembled in the hand where it lay, or on its green brick: more than memory
+            assembled = seen.cls == "assembled_piece" and (began or len(seen.parts) > 1)
+            if assembled or self.held_cls == "unknown":
+                self.held_cls = seen.cls
             if self.held_id == -1:
                 self.held_id = seen.track_id
         for o in objs:

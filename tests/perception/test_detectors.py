@@ -138,3 +138,31 @@ def test_a_single_region_joins_its_split_parts_but_not_a_far_patch_of_its_colour
     keep = _near_largest(ys, xs, lab, n, min_pixels=40)
     kept = {int(cc[y, x]) for y, x in ((130, 80), (130, 110), (180, 245)) if keep[cc[y, x]]}
     assert kept == {int(cc[130, 80]), int(cc[130, 110])}
+
+
+def test_a_lifted_brick_is_no_assembled_piece(tmp_path: Path) -> None:
+    """A single orange brick grasped and lifted by a brick's height shows from above as an
+    orange top two brick heights over the table: what an assembled piece shows. What lay
+    under the open gripper was a brick, so the hand holds a brick (Fig. 10 seed 1, session
+    6: read as a piece, a lone orange brick was put in the storage area)."""
+    q, tip = _reach()
+    core = PerceptionCore(Config())
+    js = joints(q)
+    kw = {"core": core, "head": False, "joints": js}
+    with World(tmp_path) as w:  # the orange brick under the open gripper
+        w.brick("green_brick", 0.7, 0.3)
+        w.brick("orange_brick", tip[0], tip[1])
+        pc0, _ = perceive(w, k=0, grippers={"right": gripper(False)}, **kw)
+    assert pc0.scalars["bricks_on_table"] == 2.0
+    with World(tmp_path) as w:  # closed on it: the hand hides it
+        w.brick("green_brick", 0.7, 0.3)
+        pc1, _ = perceive(w, k=1, grippers={"right": gripper(True, 1)}, **kw)
+    assert pc1.scalars["piece_in_gripper"] == 1.0
+    for k in (2, 3):  # lifted 4 cm, seen at the tip: its top 8 cm over the table
+        with World(tmp_path) as w:
+            w.brick("green_brick", 0.7, 0.3)
+            w.box("orange_brick", BRICK, (tip[0], tip[1], TABLE_Z + 0.04 + BRICK[2]))
+            pc, _ = perceive(w, k=k, grippers={"right": gripper(True, k)}, **kw)
+        s = pc.scalars
+        assert s["piece_in_gripper"] == 1.0 and s["assembled_in_gripper"] == 0.0, (k, pc.objects)
+        assert s["bricks_on_table"] == 1.0 and s["assembled"] == 0.0, k
