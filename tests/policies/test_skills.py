@@ -330,3 +330,39 @@ def test_exploration_standing_in_for_failed_policies_tries_no_random_policy(kin)
     novelty = Running("G1", "explore", "explore", None, {}, 0)
     ex._explore(w.observe(), novelty)
     assert novelty.sub_policy == "ask"
+
+
+def test_pieces_are_stored_well_inside_the_storage_area(kin):
+    """Every release spot in a flat area keeps the piece's centre at least 4.5 cm from the
+    area's edges: a piece stored 3.5 cm in (the old margin) crept 2.5 cm outwards over 200
+    ticks of puts beside it (Fig. 10 seed 10, session 6) and, partly hidden by the arm, read
+    as a piece outside the storage area (``assembled``): the task drive's G7 then explained
+    the refill away and G3 -> G8 was never learned."""
+    storage = Obj("storage_area", [0.62, -0.40], size=[0.2, 0.2, 0.0], flat=True)
+    pieces = [Obj("assembled_piece", xy, size=[0.045, 0.045, 0.08])
+              for xy in ([0.56, -0.34], [0.68, -0.46], [0.56, -0.46])]
+    w = KinWorld(kin, [storage, Obj("assembled_piece", [0.72, -0.20], size=[0.045, 0.045, 0.08])])
+    assert run_skill(w, make(kin, "grasp_object", {"object": "assembled_piece"}))[-1].result == "success"
+    for n in range(len(pieces) + 1):
+        w.objects[2:] = pieces[:n]
+        spot = make(kin, "put_object_in", {"place": "storage_area"}).choose_spot(w.observe())
+        edge = 0.1 - np.abs(spot[:2] - np.array([0.62, -0.40]))
+        assert float(edge.min()) >= 0.045 - 1e-6, (n, spot)
+
+
+def test_after_a_release_the_fingers_clear_the_piece_before_success(kin):
+    """set_down and put_object_in report success only once the retreat straight up has
+    reached the piece's top plus the approach height: with one short step (the arm allowed
+    4 cm that tick) the next policy's first move swept the piece just released over."""
+    import msgspec
+
+    short = msgspec.structs.replace(CFG, fine_step=0.03, min_step=0.02)
+    for name, params in (("set_down", {"table_z": TABLE_Z, "held_height": 0.05}),
+                         ("put_object_in", {"place": "storage_area", "held_height": 0.05})):
+        storage = Obj("storage_area", [0.62, -0.40], size=[0.2, 0.2, 0.0], flat=True)
+        w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20]), storage])
+        assert run_skill(w, make(kin, "grasp_object"))[-1].result == "success"
+        res = run_skill(w, SKILLS[name](kin, short, params))
+        assert res[-1].result == "success", (name, res[-1].reason)
+        piece = w.objects[0]
+        assert w.held is None and w.tool[2] >= piece.top + CFG.approach_height - 0.016, (name, w.tool, piece.top)

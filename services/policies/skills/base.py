@@ -250,6 +250,19 @@ class Skill:
         close = float(np.linalg.norm(obs.tool - self.target)) < self.cfg.arrive_tol
         return close or self.phase_ticks > getattr(self, "phase_budget", self.cfg.phase_ticks)
 
+    def retreat(self, obs: Observation, up: np.ndarray, reason: str) -> StepResult:
+        """The way straight up to ``up`` after a release, with the fingers open: success on
+        the tick whose motion reaches it, running while a tick's step falls short. A skill
+        that reported success after one short step (4 cm of a 10 cm retreat, the arm near
+        a singular wrist) left the open fingers around the piece's top, and the next
+        policy's first free move swept it over (Fig. 10 runs, session 6: a piece set down
+        before pressing the switch, knocked apart on the way to it)."""
+        act = self.move(obs, up, "open", fine=True)
+        whole = act.tool_target is not None and float(np.linalg.norm(act.tool_target - up)) < 1e-6
+        if whole or self.arrived(obs):
+            return self.success(act, reason)
+        return self.running(act)
+
     def hold(self, obs: Observation, gripper: str | None = None) -> Action:
         return Action(arm=obs.q.copy(), speed=self.cfg.speed, gripper=gripper, tool_target=obs.tool.copy())
 

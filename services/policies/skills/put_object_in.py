@@ -4,8 +4,9 @@ Places: ``assembly_area``, ``storage_area``, ``basket`` (flat areas or a contain
 the piece is released above their top), or ``green_brick`` (on top of the green brick,
 the one nearest the assembly area). In an area the release spot is the free point
 farthest from the pieces already there that the arm reaches. Phases: carry -> lower -> release -> retreat, one
-tick each when nothing goes wrong; success once the gripper no longer holds the piece
-(that tick's motion is the retreat straight up).
+tick each when nothing goes wrong; success once the gripper no longer holds the piece and
+the retreat straight up reaches the fingers' clearance over its top within the tick's
+motion (else the retreat goes on the next tick).
 Params: ``place`` (class), ``held_height`` (m, default from the grasp or 0.05), ``object``
 (class, optional: with an empty gripper, grasp it first, as show_object does).
 """
@@ -31,15 +32,17 @@ class PutObjectIn(GraspFirstSkill):
         self.spot: np.ndarray | None = None  # xy and the top z of what we put it on
 
     def atomic(self) -> bool:
-        return self.phase == "release" or (self.sub is not None and self.sub.atomic())
+        return self.phase in ("release", "retreat") or (self.sub is not None and self.sub.atomic())
 
     def choose_spot(self, obs: Observation) -> np.ndarray:
         if self.place in AREAS:
             area = self.need(obs, self.place)
             c = np.array(area.position, dtype=float)
-            # a flat area: the piece's half width and a little; a container (the basket): its
-            # walls too (a piece lowered onto a wall stalls the arm)
-            margin = 0.035 + (0.025 if self.place == "basket" else 0.0)
+            # a flat area: the piece's half width and 2.5 cm (4.5 cm in all: a piece stored
+            # 3.5 cm in crept to 1 cm from the edge under the nudges of puts beside it and,
+            # partly hidden by the arm, read as outside the area); a container (the basket):
+            # its walls too (a piece lowered onto a wall stalls the arm)
+            margin = 0.06 if self.place == "basket" else 0.045
             half = np.maximum(np.array(area.size[:2], dtype=float) / 2 - margin, 0.0)
             others = [np.array(o.position[:2]) for o in obs.objects()
                       if o.cls not in AREAS and o.track_id != area.track_id
@@ -126,9 +129,11 @@ class PutObjectIn(GraspFirstSkill):
                 return self.running(self.hold(obs, gripper="open"))
             if obs.holding:
                 return self.failure(self.hold(obs, "open"), "gripper did not release")
-            # released: the retreat straight up is this tick's motion
+            # released: the retreat straight up starts with this tick's motion
             self.set_phase("retreat")
             # the fingertips clear the piece's top by approach_height
-            up = self.release_point() + np.array([0, 0, self.held_height / 2 + self.cfg.approach_height])
-            return self.success(self.move(obs, up, gripper="open", fine=True), f"put in {self.place}")
+            self._up = self.release_point() + np.array([0, 0, self.held_height / 2 + self.cfg.approach_height])
+            return self.retreat(obs, self._up, f"put in {self.place}")
+        if self.phase == "retreat":
+            return self.retreat(obs, self._up, f"put in {self.place}")
         raise SkillError(f"unknown phase {self.phase}")

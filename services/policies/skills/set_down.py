@@ -2,7 +2,9 @@
 
 The executive runs it before switching away from a goal while something is held and
 the new policy does not use a held piece, so that nothing is dropped in mid-air.
-Params: ``table_z`` (m, the table height in the base frame), ``held_height``.
+Phases: lower -> release -> retreat (straight up until the fingers clear the piece's top;
+success on the tick whose motion gets there). Params: ``table_z`` (m, the table height in
+the base frame), ``held_height``.
 """
 
 from __future__ import annotations
@@ -37,9 +39,11 @@ class SetDown(Skill):
         if self.phase == "release":
             if obs.holding and self.phase_ticks <= self.cfg.close_ticks:
                 return self.running(self.hold(obs, "open"))
-            self.set_phase("retreat")  # released: the way up is this tick's motion
-            up = obs.tool + np.array([0, 0, h / 2 + self.cfg.approach_height])  # clear of the piece's top
-            return self.success(self.move(obs, up, "open", fine=True), "set down")
+            self.set_phase("retreat")  # released: the way up starts with this tick's motion
+            self._up = obs.tool + np.array([0, 0, h / 2 + self.cfg.approach_height])  # clear of the piece's top
+            return self.retreat(obs, self._up, "set down")
+        if self.phase == "retreat":
+            return self.retreat(obs, self._up, "set down")
         return self.failure(self.hold(obs), f"unknown phase {self.phase}")
 
 
