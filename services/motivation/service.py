@@ -74,6 +74,7 @@ class MotivationService(Service[MotivationConfig]):
         self.bus.declare_health()
         self.steps = 0
         self.failed = 0
+        self.rejected_errors = 0
         times: deque[float] = deque(maxlen=10000)
         step_times: deque[float] = deque(maxlen=10000)
         while not stop.is_set():
@@ -127,7 +128,8 @@ class MotivationService(Service[MotivationConfig]):
                 try:
                     eff.on_error(r.msg)
                 except ValueError as exc:
-                    self.log.warning("bad world model error on %s: %s", r.key, exc)
+                    self.rejected_errors += 1
+                    self.log.warning("bad world model error on %s (%d so far): %s", r.key, self.rejected_errors, exc)
             if eff.has_error(tick):
                 return
             left = deadline - time.monotonic()

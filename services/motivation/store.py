@@ -2,8 +2,10 @@
 
 * :class:`LtmSource` - the LTM service (``motive.ltm_client``): the graph is read at start
   (so everything learned before survives a restart), learned items are written in a
-  background thread (the decision path never waits for a commit), and changes made by other
-  writers arrive through the ordered change feed and are applied between steps.
+  background thread, and changes made by other writers arrive through the ordered change
+  feed and are applied between steps. The service waits for a step's writes (``flush``)
+  before it publishes that step's state, so that readers can follow the LTM up to it; a
+  step that wrote nothing does not wait.
 * :class:`FileSource` - a memory file (the LTM's ``motive-ltm`` YAML format, e.g.
   experiments/operational/ltm.yaml): read-only, for tests, benchmarks and runs without an
   LTM. What is learned is applied in memory and kept in ``written`` but not persisted.
