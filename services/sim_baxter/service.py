@@ -143,9 +143,11 @@ class SimService(Service[SimConfig]):
     def run(self, stop: threading.Event) -> None:
         cfg = self.config
         tick = 0
-        if self.acks is not None and self.acks.required:
-            # lockstep: start only once the acknowledgers listen, so tick 0 is not lost
-            missing = self.bus.wait_alive(self.acks.required | set(cfg.start_after), cfg.ack_timeout)
+        start_after = self.acks.required | set(cfg.start_after) if self.acks is not None else set()
+        if start_after:
+            # lockstep: start only once the acknowledgers (and the stack's other services) listen,
+            # so that none misses tick 0
+            missing = self.bus.wait_alive(start_after, cfg.ack_timeout)
             if missing:
                 self.log.warning("starting without %s alive", ",".join(sorted(missing)))
         self.publish_proprio(tick)

@@ -48,6 +48,18 @@ def test_lockstep_same_seed_same_truth(stack) -> None:
     assert stack.stop("sim_baxter") == 0
 
 
+def test_tick_0_waits_for_the_services_it_starts_after(stack) -> None:
+    start_sim(stack, "ack_from=[test]", "start_after=[late]", "cameras=false")
+    with stack.bus("test") as bus:
+        clock = bus.inbox(K.CLOCK, 100)
+        Driver(bus)  # the acknowledger is alive, "late" is not yet
+        assert clock.get(2.0) is None, "tick 0 came before every service listened"
+        bus.declare_health("late")
+        first = clock.get(10)
+        assert first is not None and first.msg.tick == 0
+    assert stack.stop("sim_baxter") == 0
+
+
 def test_missing_ack_is_a_logged_stall_not_a_hang(stack) -> None:
     start_sim(stack, "ack_from=[ghost]", "ack_timeout=0.3", "cameras=false")
     with stack.bus("test") as bus:
