@@ -366,3 +366,18 @@ def test_after_a_release_the_fingers_clear_the_piece_before_success(kin):
         assert res[-1].result == "success", (name, res[-1].reason)
         piece = w.objects[0]
         assert w.held is None and w.tool[2] >= piece.top + CFG.approach_height - 0.016, (name, w.tool, piece.top)
+
+
+def test_a_crowded_storage_area_gets_the_spot_farthest_from_its_pieces(kin):
+    """Four stored pieces where the arm and the verifier's put-backs left them (Fig. 10
+    seed 1, session 6): the spot chosen is 6.5 cm or more from each (one 5.6 cm from a
+    piece, the best of a coarse grid, had the piece lowered there knock it over)."""
+    storage = Obj("storage_area", [0.621, -0.401], size=[0.193, 0.193, 0.0], flat=True)
+    stored = [Obj("assembled_piece", xy, size=[0.045, 0.045, 0.077])
+              for xy in ([0.548, -0.355], [0.59, -0.45], [0.666, -0.344], [0.669, -0.429])]
+    w = KinWorld(kin, [Obj("assembled_piece", [0.72, -0.20], size=[0.045, 0.045, 0.077]), storage, *stored])
+    assert run_skill(w, make(kin, "grasp_object", {"object": "assembled_piece"}))[-1].result == "success"
+    spot = make(kin, "put_object_in", {"place": "storage_area"}).choose_spot(w.observe())
+    clear = min(float(np.linalg.norm(spot[:2] - np.array(o.xy))) for o in stored)
+    assert clear >= 0.065, (spot, clear)
+    assert float((0.0965 - np.abs(spot[:2] - np.array([0.621, -0.401]))).min()) >= 0.045 - 1e-6

@@ -48,8 +48,11 @@ class PutObjectIn(GraspFirstSkill):
                       if o.cls not in AREAS and o.track_id != area.track_id
                       and np.all(np.abs(np.array(o.position[:2]) - c[:2]) <= half + 0.05)]
             cands = []
-            for gx in np.linspace(-1, 1, 5):
-                for gy in np.linspace(-1, 1, 5):
+            # an 11 x 11 grid (1 cm apart in the storage area): a 5 x 5 one (2.6 cm) chose
+            # the middle of four stored pieces, 5.6 cm from the nearest where a spot 6.6 cm
+            # from all lay 2 cm away, and the piece lowered there knocked one over
+            for gx in np.linspace(-1, 1, 11):
+                for gy in np.linspace(-1, 1, 11):
                     p = c[:2] + np.array([gx, gy]) * half
                     d = min((float(np.linalg.norm(p - o)) for o in others), default=1.0)
                     d -= 0.01 * float(np.linalg.norm(p - c[:2]))  # prefer the centre among equals
