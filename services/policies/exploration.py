@@ -13,8 +13,8 @@ object in focus). Candidates are scored by the ``motivation/novelty`` queryable 
 motivation service's trajectory buffer); if the query fails or times out, by a local
 buffer of the last M states with the paper's formula (n = 0.5). The most novel
 reachable candidate is executed; a candidate whose path could push a perceived object
-other than towards the middle of the workspace (out of reach: :func:`pushes_outward`) is
-not used. Every executed step is kept in ``trajectory``. With
+other than towards the middle of the workspace (out of reach: :func:`pushes_outward`), or
+sideways into an assembled piece (it tips over: :func:`knocks_over`), is not used. Every executed step is kept in ``trajectory``. With
 probability ``policy_prob`` per tick the executive tries a random Table 2 policy of the LTM
 instead (on a random perceived object; ask_nicely needs none), then goes on exploring.
 """
@@ -107,6 +107,27 @@ def pushes_outward(obs: Observation, target: np.ndarray, centre: tuple[float, fl
         if r <= keep or _segment_distance(mid, obs.tool, target) > contact:
             continue
         if float(np.dot(path[:2] / n, inward / r)) < 0.5:
+            return True
+    return False
+
+
+def knocks_over(obs: Observation, target: np.ndarray, contact: float = 0.08, clear: float = 0.03,
+                tall: float = 0.06, straight: float = 0.02) -> bool:
+    """The tool path to ``target`` moves sideways (more than ``straight`` in xy) within
+    ``contact`` of a tall perceived object's middle (an assembled piece: higher than
+    ``tall``), lower than ``clear`` above its top. Pushed at its upper half, a piece tips
+    over and comes apart whichever way it goes: after the run-out, exploration that pushed
+    stored pieces "towards the middle" knocked two apart and gave the robot a pair, and the
+    table never ran empty (Fig. 10 seed 8, session 6). Straight down onto it is a grasp
+    attempt, not a push."""
+    path = target - obs.tool
+    if float(np.linalg.norm(path[:2])) <= straight:
+        return False
+    low = min(float(obs.tool[2]), float(target[2]))
+    for o in obs.objects():
+        if o.size[2] <= tall or low > float(o.position[2]) + clear:
+            continue
+        if _segment_distance(object_middle(o), obs.tool, target) <= contact:
             return True
     return False
 
@@ -238,7 +259,8 @@ class Explorer:
         preds = [self.predict(obs, t) for t in cands]
         nov, source = self.score(obs, preds)
         centre = self.cfg.centre()
-        order = [k for k in np.argsort(-nov) if not pushes_outward(obs, cands[int(k)], centre)]
+        order = [k for k in np.argsort(-nov) if not pushes_outward(obs, cands[int(k)], centre)
+                 and not knocks_over(obs, cands[int(k)])]
         swung, tz = False, self.table_z(obs)
         for k in order[: self.cfg.max_ik]:  # bounded: a failing IK costs tens of ms
             t = cands[int(k)]

@@ -47,3 +47,35 @@ def test_the_contact_cue_is_the_path_beyond_the_touch_point_low_over_the_table()
                      (low, [0.05, 0, 0])):
         cue = wmod.contact(start, s, m, action_vector(start, start + np.array(d), False))
         assert np.allclose(cue, 0.0), (start, d, cue)
+
+
+def test_exploration_never_pushes_an_assembled_piece_sideways(kin):
+    """Low moves pass assembled pieces, stored ones too, only above their tops: pushed
+    sideways a piece tips over and comes apart (Fig. 10 seed 8, session 6: exploring after
+    the run-out knocked two stored pieces apart, a pair for the robot, and the table never
+    ran empty). The pieces lie between the tool and the middle of the workspace, where
+    pushing a brick is allowed."""
+    from services.policies.exploration import _segment_distance
+
+    cfg = ExploreConfig(seed=3)
+    ex = Explorer(kin, cfg)
+    pieces = [Obj("assembled_piece", xy, size=[0.045, 0.045, 0.08]) for xy in ([0.66, -0.44], [0.60, -0.44])]
+    w = KinWorld(kin, [Obj("storage_area", [0.62, -0.40], size=[0.2, 0.2, 0.0], flat=True), *pieces])
+    obs = w.observe()
+    q = kin.ik(np.array([0.74, -0.50, TABLE_Z + 0.06]), seed=obs.q).q
+    obs = w.advance(Action(arm=q))
+    hits = 0
+    for _ in range(40):
+        res = ex.step(obs)
+        t = np.asarray(res.action.tool_target if res.action.tool_target is not None else obs.tool)
+        low = min(float(obs.tool[2]), float(t[2]))
+        for o in obs.objects("assembled_piece"):
+            mid = object_middle(o)
+            if (float(np.linalg.norm((t - obs.tool)[:2])) > 0.02 and low <= o.position[2] + 0.03
+                    and _segment_distance(mid, obs.tool, t) <= 0.08):
+                hits += 1
+        obs = w.advance(res.action)
+        for p in pieces:  # the kinematic world shoves what it hits: put them back
+            p.xy = [0.66, -0.44] if p is pieces[0] else [0.60, -0.44]
+        obs = w.observe()
+    assert hits == 0, hits
