@@ -3,7 +3,8 @@ novel one executed.
 
 A candidate is a gripper target over the table (random, within ``max_step`` of the tool,
 low over the table more often than high, so that objects get touched by chance); a
-fraction (``object_fraction``) are aimed at perceived objects: over one, or, from above it
+fraction (``object_fraction``) are aimed at perceived objects (not those in the storage
+area or the basket: the task's results): over one, or, from above it
 (within 10 cm, on a steep line), straight down to its middle (between the open fingers,
 where the close-gripper reflex may catch it; a kinematic prediction of the range sensor
 marks such a candidate, so it is novel while that state is rare). Low moves are straight (fine) steps, as the skills make them. Its
@@ -32,11 +33,12 @@ import numpy as np
 
 from motive.messages import PerceivedObject
 from services.policies.kinematics import ArmKinematics, IKError
-from services.policies.skills.base import Skill, SkillConfig
+from services.policies.skills.base import Skill, SkillConfig, in_area
 from services.policies.types import Action, Observation, StepResult
 
 log = logging.getLogger("policies.exploration")
 
+KEEP_OUT = ("storage_area", "basket")  # areas whose objects exploration does not aim at
 MAX_JOINT_STEP = 1.2  # rad: a one-tick motion that turns a joint more is a posture change, not a step
 
 NoveltyFn = Callable[[list[str], list[list[float]]], "list[float] | None"]
@@ -183,7 +185,11 @@ class Explorer:
             else:
                 z = tz + self.rng.uniform(lo, hi)
             out.append(np.array([x, y, z]))
-        objs = [o for o in obs.objects() if o.size[2] > 0.005]
+        # objects lying in the storage area or the basket are the task's results, not for
+        # play: exploring after the run-out, the reflex caught a stored piece aimed at from
+        # above, the task's G7 took over to put it back, and that pursuit explained away the
+        # refill the robot's request brought (no G3 -> G8, Fig. 10 seed 5, session 6)
+        objs = [o for o in obs.objects() if o.size[2] > 0.005 and in_area(obs, o) not in KEEP_OUT]
         for i in range(int(round(c.object_fraction * c.candidates)) if objs else 0):
             out[i] = self._at_object(obs, self.rng.choice(objs), tz)
         return out

@@ -79,3 +79,17 @@ def test_exploration_never_pushes_an_assembled_piece_sideways(kin):
             p.xy = [0.66, -0.44] if p is pieces[0] else [0.60, -0.44]
         obs = w.observe()
     assert hits == 0, hits
+
+
+def test_no_candidate_aims_at_a_stored_piece(kin):
+    """Candidates at objects are aimed at objects outside the storage area and the basket:
+    aimed at from above, a stored piece was caught by the grasp reflex after the run-out
+    (Fig. 10 seed 5, session 6)."""
+    ex = Explorer(kin, ExploreConfig(seed=2, object_fraction=0.5))
+    stored = Obj("assembled_piece", [0.62, -0.40], size=[0.045, 0.045, 0.08])
+    w = KinWorld(kin, [Obj("storage_area", [0.62, -0.40], size=[0.2, 0.2, 0.0], flat=True), stored,
+                       Obj("green_brick", [0.70, -0.10], size=[0.04, 0.04, 0.04])])
+    obs = w.observe()
+    at = [t for _ in range(5) for t in ex.candidates(obs)[: ex.cfg.candidates // 2]]
+    assert all(np.linalg.norm(t[:2] - np.array([0.62, -0.40])) > 0.03 for t in at)
+    assert sum(np.linalg.norm(t[:2] - np.array([0.70, -0.10])) < 0.03 for t in at) >= len(at) // 2
