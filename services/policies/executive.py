@@ -64,7 +64,6 @@ from __future__ import annotations
 
 import logging
 import time
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -80,7 +79,6 @@ from services.policies.learner import UtilityLearner
 from services.policies.skills import SKILLS, Skill, SkillConfig
 from services.policies.skills.base import in_area
 from services.policies.types import Action, Observation, StepResult
-from services.policies.utility import MAX_TRACE as UTILITY_TRACE
 from services.policies.world_model import WorldModel, action_vector
 
 log = logging.getLogger("policies.executive")
@@ -162,9 +160,6 @@ class Executive:
         self.holding_since: int = -1
         self.gripper_cmd: str | None = None
         self._prev: tuple[Observation, Action] | None = None
-        # the last ticks' observations: a virtual goal's new learner starts from the trace that
-        # led to the chance effect which made the goal (its first reach)
-        self._recent_obs: deque[Observation] = deque(maxlen=UTILITY_TRACE)
         # the world model's learning step of the last tick, run by learn_pending() once the
         # tick is acknowledged (off the lockstep's critical path) or else by the next step
         self._pending_learn: tuple[np.ndarray, ...] | None = None
@@ -367,7 +362,9 @@ class Executive:
             return None, PolicyStatus(tick=obs.tick, policy="", goal_id=goal_id, phase="",
                                       result="failure", reason=f"goal {goal_id} unknown in LTM")
         if goal.origin == "virtual":
-            lr = self._learner(goal_id, goal)
+            lr = self.learners.get(goal_id)
+            if lr is None:
+                lr = self.learners[goal_id] = UtilityLearner(self.kin, goal_id, goal, self.cfg)
             return Running(goal_id, lr.policy_id, "utility_model", None, ctx, obs.tick), None
         chosen = self._choose_policy(goal_id, goal, obs)
         if chosen is None:
@@ -387,7 +384,9 @@ class Executive:
                 lr = self._load_learner(goal_id, goal, kn_policy_model(self.knowledge, pid))
                 if lr is None:
                     return Running(goal_id, "explore", "explore", None, ctx, obs.tick), None  # no model yet
-            self._learner(goal_id, goal)
+            lr = self.learners.get(goal_id)
+            if lr is None:
+                lr = self.learners[goal_id] = UtilityLearner(self.kin, goal_id, goal, self.cfg)
             return Running(goal_id, pid, "utility_model", None, ctx, obs.tick), None
         cls = SKILLS.get(skill)
         if cls is None:
@@ -431,7 +430,6 @@ class Executive:
         self.held = {}
         self.reflex_closed = -1
         self._prev = None
-        self._recent_obs.clear()
         self.shown_xy = []
         self._holding_shown = False
         self._nobody_since = -1
@@ -469,34 +467,13 @@ class Executive:
         the reflex while practising a push); the one that ran this tick has its sample."""
         if self.knowledge is not None:
             for g in self.knowledge.virtual_goals():
-                self._learner(g.id, g)
-        achieved = self._achieved_for_learners(obs)
+                if g.id not in self.learners:
+                    self.learners[g.id] = UtilityLearner(self.kin, g.id, g, self.cfg)
+        achieved = set(obs.motivation.achieved) if obs.motivation is not None else set()
         retired = self.knowledge.retired_ids() if self.knowledge is not None else set()
         for gid, lr in self.learners.items():
             if gid != self._stepped and gid not in retired:
                 lr.watch(obs, gid in achieved)
-        self._recent_obs.append(obs)
-
-    def _learner(self, goal_id: str, goal: Any) -> UtilityLearner:
-        """The goal's learner; a new one for a virtual goal made from a chance effect first
-        watches the ticks that led to it (this tick, the effect's, closes that trace)."""
-        lr = self.learners.get(goal_id)
-        if lr is None:
-            lr = self.learners[goal_id] = UtilityLearner(self.kin, goal_id, goal, self.cfg)
-            made = int(getattr(goal, "created_tick", -1))
-            if goal.origin == "virtual" and made >= 0:
-                for o in self._recent_obs:
-                    if made - UTILITY_TRACE < o.tick < made:
-                        lr.watch(o, False)
-        return lr
-
-    def _achieved_for_learners(self, obs: Observation) -> set[str]:
-        """The goals achieved in this percept, for the learners: motivation's, and a virtual
-        goal made in this percept (the effect that made it happened here, by chance)."""
-        achieved = set(obs.motivation.achieved) if obs.motivation is not None else set()
-        if self.knowledge is not None:
-            achieved |= {g.id for g in self.knowledge.virtual_goals() if g.created_tick == obs.tick}
-        return achieved
 
     def learn_pending(self) -> None:
         """The world model's SGD step on the last tick's sample. Nothing of a tick's decision
@@ -607,7 +584,7 @@ class Executive:
         if cur.kind == "explore":
             res = self._explore(obs, cur)
         elif cur.kind == "utility_model":
-            res = self.learners[cur.goal].step(obs, cur.goal in self._achieved_for_learners(obs), wm)
+            res = self.learners[cur.goal].step(obs, cur.goal in achieved, wm)
             self._stepped = cur.goal
         else:
             assert cur.skill is not None

@@ -25,8 +25,6 @@ from motive.messages.ltm import Model
 
 torch.set_num_threads(1)
 
-MAX_TRACE = 12  # steps: a trace that reached nothing in this many steps ends with targets 0
-
 INPUTS = ["distance", "gripper_speed"]
 SCALE = np.array([0.30, 0.20])  # m, m/s: inputs are divided by these
 
@@ -47,7 +45,7 @@ class UtilityModel:
     """One expected-utility model (one goal) with its samples and training curve."""
 
     def __init__(self, model_id: str, goal: str = "", seed: int = 0, lr: float = 0.3,
-                 gamma: float = 0.7, max_trace: int = MAX_TRACE, buffer: int = 2000, balanced: bool = True) -> None:
+                 gamma: float = 0.7, max_trace: int = 12, buffer: int = 2000, balanced: bool = True) -> None:
         torch.manual_seed(seed)
         self.id, self.goal = model_id, goal
         self.net = UtilityNet()

@@ -120,25 +120,3 @@ def test_world_model_learning_after_the_ack_gives_the_same_errors(kin):
 
     deferred, inline = run(True), run(False)
     assert len(deferred) == 7 and deferred == inline
-
-
-def test_a_new_virtual_goals_learner_starts_from_the_trace_that_led_to_its_effect(kin):
-    from motive.messages.ltm import Goal
-
-    ex = Executive(ExecutiveConfig(exploration_goals=["G1"], explore=ExploreConfig(seed=2)), kin, None, None)
-    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.10])])
-    obs = w.observe()
-    for _ in range(20):
-        obs = w.advance(ex.step(obs, "G1").action)
-    # the effect (say a chance grasp) is in this percept: motivation made V9 from it
-    goal = Goal(id="V9", name="virtual_grasp_V9", predicate="delta(holding) > 0.5", origin="virtual",
-                target={"object": "green_brick", "effect": "grasp"}, created_tick=obs.tick)
-    lr = ex._learner("V9", goal)
-    assert len(lr.um.trace) == 11  # the 11 ticks before it, watched as they were
-    assert lr.um.reached == 0 and not lr.um.samples
-    lr.watch(obs, True)  # the effect's own tick closes the trace as reached
-    assert lr.um.reached == 1
-    targets = [t for _, t in lr.um.samples]
-    assert len(targets) == 12 and max(targets) == 1.0 and min(targets) > 0
-    # a goal the designer gave (no created tick) starts from nothing
-    assert not ex._learner("V10", Goal(id="V10", name="v", predicate="holding > 0.5", origin="virtual")).um.trace
