@@ -14,39 +14,34 @@ import argparse
 import statistics
 from pathlib import Path
 
-import msgpack
-from mcap.reader import make_reader
+from motive.recorder.ticks import wire_messages
 
-# leg name -> key suffix (relative to <ns>/<robot>/); the first sample of a tick counts
+# leg name -> key (relative to <ns>/<robot>/); the first sample of a tick counts
 KEYS = {
-    "clock": "/clock",
-    "head": "/sensors/camera/head/image",
-    "ceiling": "/sensors/camera/ceiling/image",
-    "percept": "/percept",
-    "state": "/motivation/state",
-    "ack": "/clock/ack/policies",
-    "joints": "/sensors/joints",
+    "clock": "clock",
+    "head": "sensors/camera/head/image",
+    "ceiling": "sensors/camera/ceiling/image",
+    "percept": "percept",
+    "state": "motivation/state",
+    "ack": "clock/ack/policies",
+    "joints": "sensors/joints",
 }
+NAMES = {key: name for name, key in KEYS.items()}
 
 
 def tick_times(path: Path) -> dict[int, dict[str, float]]:
     """For each tick, the first receive time (s) of each key, and of the tick's last joint sample."""
     out: dict[int, dict[str, float]] = {}
-    with open(path, "rb") as f:
-        for _, ch, msg in make_reader(f).iter_messages():
-            if ch.message_encoding != "msgpack":
-                continue
-            name = next((n for n, suffix in KEYS.items() if ch.topic.endswith(suffix)), None)
-            if name is None:
-                continue
-            tick = msgpack.unpackb(msg.data).get("tick")
-            if tick is None:
-                continue
-            t = msg.log_time / 1e9
-            row = out.setdefault(int(tick), {})
-            row.setdefault(name, t)
-            if name == "joints":
-                row["joints_last"] = t
+    for key, log_time, data in wire_messages(path):
+        name = NAMES.get(key)
+        tick = data.get("tick") if name is not None and isinstance(data, dict) else None
+        if tick is None:
+            continue
+        t = log_time / 1e9
+        row = out.setdefault(int(tick), {})
+        row.setdefault(name, t)
+        if name == "joints":
+            row["joints_last"] = t
     return out
 
 

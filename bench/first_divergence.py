@@ -15,28 +15,18 @@ Best-effort keys are not lossless outside lockstep, and the recorder may miss sa
 from __future__ import annotations
 
 import argparse
-from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-import msgpack
-from mcap.reader import make_reader
+from motive.recorder.ticks import by_tick
 
 WALL_FIELDS = {"wall_time", "stamp", "received_at"}
 
 
 def per_tick(path: Path) -> dict[str, dict[int, list[Any]]]:
     """key (relative to <ns>/<robot>/) -> tick -> its messages, normalised."""
-    out: dict[str, dict[int, list[Any]]] = defaultdict(lambda: defaultdict(list))
-    with open(path, "rb") as f:
-        for _, ch, msg in make_reader(f).iter_messages():
-            if ch.message_encoding != "msgpack" or ch.topic.count("/") < 2:
-                continue
-            key = ch.topic.split("/", 2)[2]
-            data = msgpack.unpackb(msg.data)
-            tick = data.get("tick", -1) if isinstance(data, dict) else -1
-            out[key][int(tick)].append(_normalised(data))
-    return out
+    return {key: {t: [_normalised(m) for m in ms] for t, ms in ticks.items()}
+            for key, ticks in by_tick(path).items()}
 
 
 def _normalised(x: Any) -> Any:

@@ -10,9 +10,8 @@ router:
 services:
   - service: ltm          # long-term memory first: the others read it at start
     set: ["seed=experiments/operational/ltm.yaml"]   # loaded only into an empty memory
-  - service: sim_baxter   # robot side (clock master); the section 4.3 world
-    # lockstep: tick 0 once every other service listens
-    set: ["scenario=operational", "start_after=[ltm,perception,motivation,policies]"]
+  - service: sim_baxter   # robot side (clock master; tick 0 once every other service listens)
+    set: ["scenario=operational"]
   - service: perception
   - service: motivation
     set: ["drives=experiments/operational/drives.yaml"]

@@ -101,11 +101,6 @@ def prepare_stack(
         stack.services.append(
             ServiceEntry(service="recorder", set=[f"output={run_dir.resolve() / 'run.mcap'}"])
         )
-    # the simulator starts tick 0 once every other service listens (a run is then the same under any load)
-    for entry in stack.services:
-        if entry.service == "sim_baxter":
-            others = [e.instance for e in stack.services if e.enabled and e is not entry]
-            entry.set.insert(0, f"start_after=[{','.join(others)}]")
     return stack
 
 

@@ -99,12 +99,26 @@ def resolve(path: str) -> str:
     return str(p if p.is_absolute() else REPO / p)
 
 
-def service_argv(entry: ServiceEntry) -> list[str]:
-    """The command line of a service entry."""
+# robot-side services that run a lockstep clock: their tick 0 waits for the stack's other services
+LOCKSTEP_CLOCKS = ("sim_baxter",)
+
+
+def stack_overrides(stack: StackFile, entry: ServiceEntry) -> list[str]:
+    """The overrides a stack gives ``entry`` before the entry's own: a lockstep clock starts
+    tick 0 once every other enabled service of the stack listens (``start_after``), so that
+    none misses it and a run is the same under any load."""
+    if entry.service not in LOCKSTEP_CLOCKS:
+        return []
+    others = [e.instance for e in stack.services if e.enabled and e is not entry]
+    return [f"start_after=[{','.join(others)}]"]
+
+
+def service_argv(entry: ServiceEntry, stack: StackFile | None = None) -> list[str]:
+    """The command line of a service entry (with the overrides of its ``stack``, if given)."""
     argv = [sys.executable, "-m", SERVICES[entry.service]]
     if entry.config:
         argv += ["--config", resolve(entry.config)]
-    for ov in entry.set:
+    for ov in (stack_overrides(stack, entry) if stack is not None else []) + entry.set:
         argv += ["--set", ov]
     return argv
 
@@ -174,5 +188,5 @@ def supervisord_conf(stack: StackFile, run_dir: Path) -> str:
     lines += program("router", router_argv, RestartPolicy(startsecs=1), 10)
     for i, entry in enumerate(stack.services):
         if entry.enabled:
-            lines += program(entry.instance, service_argv(entry), entry.restart, 100 + i)
+            lines += program(entry.instance, service_argv(entry, stack), entry.restart, 100 + i)
     return "\n".join(lines)

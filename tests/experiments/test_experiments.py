@@ -79,14 +79,9 @@ def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) ->
     assert created, "no unpredicted effect became a virtual goal in 120 steps"
     # the world model's error is normalized (1 = the whole change unpredicted): ~0 on the
     # ticks where nothing changed (effectance is not saturated by ordinary steps)
-    import msgpack
+    from motive.recorder.ticks import by_tick
 
-    wm = {}
-    with open(tmp_path / "bs" / "run.mcap", "rb") as f:
-        for _, ch, msg in make_reader(f).iter_messages():
-            if ch.message_encoding == "msgpack" and ch.topic.endswith("policies/world_model"):
-                d = msgpack.unpackb(msg.data)
-                wm[d["tick"]] = d
+    wm = {tick: ms[-1] for tick, ms in by_tick(tmp_path / "bs" / "run.mcap")["policies/world_model"].items()}
     assert len(wm) >= 100 and all(0.0 <= d["error"] <= 1.0 for d in wm.values())
     quiet = []
     for t, d in wm.items():

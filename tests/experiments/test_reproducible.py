@@ -9,34 +9,24 @@ from __future__ import annotations
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-import msgpack
 import pytest
-from mcap.reader import make_reader
 
 from experiments.cli import EXPERIMENTS
 from experiments.runner import load_experiment, run_experiment
+from motive.recorder.ticks import by_tick
 
 pytestmark = pytest.mark.multiprocess
 
 STEPS = 90
 
 
-def _per_tick(mcap: Path, suffix: str) -> dict[int, list[dict]]:
-    out: dict[int, list[dict]] = {}
-    with open(mcap, "rb") as f:
-        for _, ch, msg in make_reader(f).iter_messages():
-            if ch.message_encoding == "msgpack" and ch.topic.endswith(suffix):
-                d = msgpack.unpackb(msg.data)
-                out.setdefault(d["tick"], []).append(d)
-    return out
-
-
 def _decisions(mcap: Path) -> dict[str, dict[int, list]]:
     """What the cognitive side decided, tick by tick (wall times left out)."""
-    joints = {t: [(m["mode"], m["values"]) for m in ms] for t, ms in _per_tick(mcap, "cmd/joints/right").items()}
-    state = {t: [(m["selected_goal"], [d["raw"] for d in m["drives"]], m["achieved"]) for m in ms]
-             for t, ms in _per_tick(mcap, "motivation/state").items()}
-    percept = {t: [sorted(m["scalars"].items()) for m in ms] for t, ms in _per_tick(mcap, "/percept").items()}
+    t = by_tick(mcap)
+    joints = {k: [(m["mode"], m["values"]) for m in ms] for k, ms in t["cmd/joints/right"].items()}
+    state = {k: [(m["selected_goal"], [d["raw"] for d in m["drives"]], m["achieved"]) for m in ms]
+             for k, ms in t["motivation/state"].items()}
+    percept = {k: [sorted(m["scalars"].items()) for m in ms] for k, ms in t["percept"].items()}
     return {"cmd/joints": joints, "motivation/state": state, "percept": percept}
 
 
