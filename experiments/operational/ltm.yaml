@@ -33,7 +33,12 @@ goals:
     predicate: "prediction_error > 0.3"
   - id: G3
     name: human_present
-    predicate: "human_present > 0.5"
+    # choice: the human who answers a request for help (badge 3) is present. With
+    # "human_present > 0.5" G3 already held while an operator stood there, so after the
+    # button's removal an energy drive that rose during the collector's visit could not ask
+    # for light until the collector left (Fig. 10, seed 5 shifted), and in the dark it could
+    # not ask at all while an operator stayed; the operators answer no requests
+    predicate: "helper_present > 0.5"
   - id: G4
     name: light_switch_pushed
     # the switch turns the lamp on: the ambient light jumps up

@@ -51,7 +51,7 @@ SIDES = ("left", "right")
 # every scalar of docs/contract.md section 4, in its order
 SCALARS = (
     "light", "operating_time", "motor_effort", "human_present", "verifier_present",
-    "collector_present", "thumbs_up", "holding", "gripper_free", "piece_in_gripper",
+    "collector_present", "helper_present", "thumbs_up", "holding", "gripper_free", "piece_in_gripper",
     "assembled_in_gripper", "assembled", "in_storage", "pieces_in_storage",
     "piece_in_assembly_area", "pieces_in_basket", "basket_present", "bricks_on_table",
     "button_present", "gripper_speed", "focus_distance", "focus_angle", "range",
@@ -323,6 +323,7 @@ class PerceptionCore:
             human_present=float(bool(humans)),
             verifier_present=float(any(h.role == "verifier" for h in humans)),
             collector_present=float(any(h.role == "collector" for h in humans)),
+            helper_present=float(any(h.role == "helper" for h in humans)),
             thumbs_up=float(any(h.thumbs_up for h in humans)),
             gripper_speed=speed,
             focus_distance=fobj.distance.get(cfg.primary, cfg.far) if fobj else cfg.far,

@@ -18,7 +18,8 @@ OP_LTM = REPO / "experiments/operational/ltm.yaml"
 
 BASE = dict(
     light=1.0, operating_time=0.0, motor_effort=0.1, human_present=0.0, verifier_present=0.0,
-    collector_present=0.0, thumbs_up=0.0, holding=0.0, gripper_free=1.0, piece_in_gripper=0.0,
+    collector_present=0.0, helper_present=0.0, thumbs_up=0.0, holding=0.0, gripper_free=1.0,
+    piece_in_gripper=0.0,
     assembled_in_gripper=0.0, assembled=0.0, in_storage=0.0, pieces_in_storage=0.0,
     piece_in_assembly_area=0.0, pieces_in_basket=0.0, basket_present=0.0, bricks_on_table=4.0, brick_to_assemble=1.0,
     button_present=1.0, gripper_speed=0.0, focus_distance=0.5, focus_angle=0.0, range=0.3,

@@ -44,6 +44,19 @@ def test_low_light_energy_selects_the_switch_then_asks_a_human_once_the_button_i
     assert "G4" in s.reason and "button" in s.reason
 
 
+def test_the_energy_drive_asks_for_the_helper_while_an_operator_is_there():
+    """After the button's removal, light low, the collector present (G3 was "human_present"
+    and so already held: Fig. 10 seed 5 shifted asked only once the collector had left)."""
+    r = Runner(motivation())
+    r.steps(3)
+    visit = {"human_present": 1.0, "collector_present": 1.0, "basket_present": 1.0, "button_present": 0.0}
+    s = r.step(light=0.3, **visit).state
+    assert by_id(s)["G3"].available
+    assert s.selected_goal == "G3" and s.selected_drive == "energy", s.reason
+    s = r.step(light=0.29, helper_present=1.0, **visit).state  # the helper is here: G3 holds
+    assert not by_id(s)["G3"].available
+
+
 def test_operators_are_told_apart_by_context():
     r = Runner(motivation())
     r.steps(2)
@@ -79,7 +92,7 @@ def test_learning_asking_a_human_becomes_a_sub_goal_of_piece_in_gripper():
     r = Runner(motivation())
     r.steps(3)
     r.steps(4, bricks_on_table=0.0, brick_to_assemble=0.0)  # bricks run out: novelty explores
-    arrive = r.step(human_present=1.0)  # ask_nicely brought an operator (G3 reached)
+    arrive = r.step(human_present=1.0, helper_present=1.0)  # ask_nicely brought the helper (G3)
     assert any(e.kind == "goal_achieved" and e.goal_id == "G3" for e in arrive.events)
     refill = r.step(bricks_on_table=4.0, brick_to_assemble=1.0)  # the operator puts new bricks on the table
     learned = [e for e in arrive.events + refill.events if e.kind == "edge_learned"]
@@ -90,7 +103,7 @@ def test_learning_asking_a_human_becomes_a_sub_goal_of_piece_in_gripper():
     writes = [op for op in refill.writes]
     assert any(getattr(op, "edge", None) is not None and op.edge.src == "G8" for op in writes)
     # the same situation again: now G3 is reachable for the task drive and beats novelty
-    r.step(human_present=0.0)
+    r.step(human_present=0.0, helper_present=0.0)
     s = r.steps(3, bricks_on_table=0.0, brick_to_assemble=0.0)[-1].state
     g = by_id(s)
     assert g["G3"].drive == "task"
@@ -111,7 +124,8 @@ def test_a_helper_called_for_light_who_refills_the_table_just_emptied_teaches_g3
     assert s.selected_goal == "G3" and s.selected_drive == "energy"
     empty = {"button_present": 0.0, "light": 0.28, "bricks_on_table": 0.0, "brick_to_assemble": 0.0}
     r.steps(2, **empty)
-    res = r.step(button_present=0.0, light=1.0, human_present=1.0, bricks_on_table=4.0, brick_to_assemble=1.0)
+    res = r.step(button_present=0.0, light=1.0, human_present=1.0, helper_present=1.0, bricks_on_table=4.0,
+                 brick_to_assemble=1.0)
     assert any(e.kind == "goal_achieved" and e.goal_id == "G3" for e in res.events)
     learned = [e for e in res.events if e.kind == "edge_learned"]
     assert [(e.detail["src"], e.detail["dst"]) for e in learned] == [("G8", "G3")], learned
@@ -126,9 +140,10 @@ def test_a_goal_reached_while_its_context_ruled_it_out_is_not_what_brought_the_b
     r.steps(3)
     empty = {"button_present": 0.0, "light": 0.3, "bricks_on_table": 0.0, "brick_to_assemble": 0.0}
     r.steps(4, **empty)
-    arrive = r.step(**dict(empty, human_present=1.0))
+    arrive = r.step(**dict(empty, human_present=1.0, helper_present=1.0))
     assert any(e.kind == "goal_achieved" and e.goal_id == "G3" for e in arrive.events)
-    res = r.step(button_present=0.0, human_present=1.0, light=1.0, bricks_on_table=4.0, brick_to_assemble=1.0)
+    res = r.step(button_present=0.0, human_present=1.0, helper_present=1.0, light=1.0, bricks_on_table=4.0,
+                 brick_to_assemble=1.0)
     assert any(e.kind == "goal_achieved" and e.goal_id == "G4" for e in res.events)
     learned = [(e.detail["src"], e.detail["dst"]) for e in arrive.events + res.events if e.kind == "edge_learned"]
     assert learned == [("G8", "G3")], learned
@@ -394,8 +409,8 @@ def test_selection_rule_is_validated():
         motivation(selection="loudest")
 
 
-def test_an_operator_arriving_while_the_robot_frees_its_gripper_teaches_nothing():
-    """G8 blocked by a full gripper; the verifier arrives (G3) on the step the robot puts
+def test_a_helper_arriving_while_the_robot_frees_its_gripper_teaches_nothing():
+    """G8 blocked by a full gripper; the helper arrives (G3) on the step the robot puts
     the piece down: the robot's own body change explains the unlocking, no G8 -> G3."""
     for self_vars, learned in ((None, False), ([], True)):  # [] : the rule off
         kw = {} if self_vars is None else {"learning": {"self_vars": self_vars}}
@@ -404,6 +419,6 @@ def test_an_operator_arriving_while_the_robot_frees_its_gripper_teaches_nothing(
         # G8 blocked by the held piece; the robot is after the light switch (G4)
         r.steps(4, holding=1.0, gripper_free=0.0, piece_in_gripper=1.0, light=0.2)
         r.step(holding=0.0, gripper_free=1.0, piece_in_gripper=0.0, brick_to_assemble=0.0)
-        res = r.step(human_present=1.0, verifier_present=1.0, brick_to_assemble=1.0)
+        res = r.step(human_present=1.0, helper_present=1.0, brick_to_assemble=1.0)
         assert any(e.kind == "goal_achieved" and e.goal_id == "G3" for e in res.events)
         assert (("G8", "G3") in r.m.graph.edges) == learned, self_vars

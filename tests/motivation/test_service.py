@@ -174,7 +174,7 @@ def test_learned_sub_goal_is_written_to_ltm_and_survives_a_restart(stack, tmp_pa
         return col
 
     with stack.bus("test") as bus:
-        frames = [{}] * 3 + [{"bricks_on_table": 0.0, "brick_to_assemble": 0.0}] * 4 + [{"human_present": 1.0},
+        frames = [{}] * 3 + [{"bricks_on_table": 0.0, "brick_to_assemble": 0.0}] * 4 + [{"human_present": 1.0, "helper_present": 1.0},
                                                                 {"bricks_on_table": 4.0, "brick_to_assemble": 1.0}]
         col = run(bus, frames)
         learned = [e for e in col.events if e.kind == "edge_learned"]

@@ -40,6 +40,7 @@ def test_identity_presence_and_thumbs_up(tmp_path: Path, people) -> None:
     assert s["human_present"] == float(bool(people))
     assert s["verifier_present"] == float(any(r == "verifier" for r, *_ in people))
     assert s["collector_present"] == float(any(r == "collector" for r, *_ in people))
+    assert s["helper_present"] == float(any(r == "helper" for r, *_ in people))
     assert s["thumbs_up"] == float(any(t for *_, t in people))
     for h in pc.humans:  # bearing: positive to the robot's left
         y = next(y for r, b, y, _ in people if b == h.badge_id)
