@@ -53,6 +53,7 @@ class Timeline:
     motivation_events: list[dict[str, Any]] = field(default_factory=list)
     sim_events: list[dict[str, Any]] = field(default_factory=list)
     policy_results: list[dict[str, Any]] = field(default_factory=list)  # finished policies
+    drive_kinds: dict[str, str] = field(default_factory=dict)  # drive name -> operational / cognitive
     last_tick: int = -1
 
     def record(self, tick: int) -> TickRecord:
@@ -67,6 +68,7 @@ class Timeline:
             "motivation_events": self.motivation_events,
             "sim_events": self.sim_events,
             "policy_results": self.policy_results,
+            "drive_kinds": self.drive_kinds,
         }
 
 
@@ -101,6 +103,7 @@ class Observer:
             rec = self.timeline.record(m.tick)
             rec.drives = {d.name: d.weighted for d in m.drives}
             rec.raw_drives = {d.name: d.raw for d in m.drives}
+            self.timeline.drive_kinds.update((d.name, d.kind) for d in m.drives)
             rec.selected_goal = m.selected_goal
             rec.selected_drive = m.selected_drive
 

@@ -64,9 +64,24 @@ def _sim(events: list[dict[str, Any]], kind: str, start: int = -1, end: int = 10
             and all(e.get("detail", {}).get(k) == v for k, v in match.items())]
 
 
+def _strongest_operational(tick: dict[str, Any], kinds: dict[str, str]) -> str:
+    """The operational drive with the highest weighted value at ``tick`` ("" if none is > 0)."""
+    ops = {d: v for d, v in tick["drives"].items() if kinds.get(d, "operational") == "operational" and v > 0}
+    return max(ops, key=lambda d: ops[d]) if ops else ""
+
+
 def operational_summary(data: dict[str, Any]) -> dict[str, Any]:
-    """The summary.json of the operational run, with the Fig. 10 stages checked."""
+    """The summary.json of the operational run, with the Fig. 10 stages checked.
+
+    Two stages are behaviours in a situation that a timing can leave out: the interruption for
+    light needs the energy need to become the strongest while an operator is there (the light
+    falls every ~48 steps, a visit lasts 35-60), and novelty's turn needs the task drive to be
+    left without a reachable goal after the run-out (a helper called for light just then
+    brings bricks as well). Such a stage records ``arose``; if the situation never came, it is
+    ``ok`` and listed in ``not_arisen``, never counted as shown.
+    """
     ticks = data["ticks"]
+    kinds: dict[str, str] = data.get("drive_kinds", {})
     sev = data["sim_events"]
     last = ticks[-1] if ticks else {}
     verifier = presence_spans(ticks, "verifier")
@@ -123,15 +138,25 @@ def operational_summary(data: dict[str, Any]) -> dict[str, Any]:
             "thumbs_up": thumbs[0]["tick"] if thumbs else None,
         }
     humans_spans = verifier + collector
-    interrupted = [
-        t["tick"] for t in ticks
-        if t["selected_drive"] == "energy" and any(a <= t["tick"] < b for a, b in humans_spans)
-    ]
-    stages["interrupted_for_light"] = {"ok": bool(interrupted), "ticks": interrupted[:20]}
+    visiting = [t for t in ticks if any(a <= t["tick"] < b for a, b in humans_spans)]
+    interrupted = [t["tick"] for t in visiting if t["selected_drive"] == "energy"]
+    # the energy need the strongest operational one while an operator is there
+    needed = [t["tick"] for t in visiting if _strongest_operational(t, kinds) == "energy"]
+    stages["interrupted_for_light"] = {
+        "ok": bool(interrupted) or not needed, "arose": bool(needed or interrupted),
+        "ticks": interrupted[:20], "needed": needed[:20],
+    }
     if ran_out is not None:
-        nov = [t["tick"] for t in ticks if t["tick"] >= ran_out and t["selected_drive"] == "novelty"]
-        stages["novelty_took_over"] = {"ok": bool(nov), "first": nov[0] if nov else None,
-                                       "ticks_selected": len(nov)}
+        after_out = [t for t in ticks if t["tick"] >= ran_out]
+        nov = [t["tick"] for t in after_out if t["selected_drive"] == "novelty"]
+        # the task the strongest operational drive, but no operational drive in control: the
+        # task had no reachable goal and no other need had one either
+        idle = [t["tick"] for t in after_out if _strongest_operational(t, kinds) == "task"
+                and kinds.get(t["selected_drive"], "") != "operational"]
+        stages["novelty_took_over"] = {
+            "ok": bool(nov) or not idle, "arose": bool(idle or nov),
+            "first": nov[0] if nov else None, "ticks_selected": len(nov), "task_idle": idle[:20],
+        }
         refills = _sim(sev, "bricks_refilled", ran_out, by="helper")
         stages["helper_refilled_after_run_out"] = {
             "ok": bool(refills), "ticks": [e["tick"] for e in refills],
@@ -159,6 +184,7 @@ def operational_summary(data: dict[str, Any]) -> dict[str, Any]:
         "G3_to_G8_learned": learned is not None,
         "stages": stages,
         "all_stages_ok": all(s["ok"] for s in stages.values()),
+        "not_arisen": [k for k, s in stages.items() if not s.get("arose", True)],
     }
 
 

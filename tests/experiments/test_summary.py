@@ -6,7 +6,8 @@ from experiments.summary import count_summary, operational_summary
 
 
 def _tick(k: int, **kw) -> dict:
-    rec = dict(tick=k, drives={}, raw_drives={}, selected_goal="", selected_drive="task",
+    rec = dict(tick=k, drives={"task": 0.85, "energy": 0.1, "novelty": 0.3}, raw_drives={},
+               selected_goal="", selected_drive="task",
                policy="", policy_result="", light=1.0, humans=[], assembled=0, stored=0,
                verified=0, in_basket=0, bricks_on_table=2, button_present=True)
     rec.update(kw)
@@ -28,6 +29,7 @@ def _data() -> dict:
     for k in range(30, 40):
         ticks[k]["humans"] = ["collector"]
     ticks[12]["selected_drive"] = "energy"
+    ticks[12]["drives"] = {"task": 0.85, "energy": 1.0, "novelty": 0.3}
     for k in range(50, 60):
         ticks[k]["selected_drive"] = "novelty"
     for k in range(5, 60):
@@ -43,7 +45,9 @@ def _data() -> dict:
     mev = [_goal(3, "G4"), _goal(14, "G6"), _goal(33, "G5"), _goal(45, "G3"), _goal(55, "G3"),
            {"tick": 56, "kind": "edge_learned", "goal_id": "G3",
             "detail": {"src": "G8", "dst": "G3", "rule": "subgoal"}}]
-    return {"ticks": ticks, "sim_events": sev, "motivation_events": mev, "policy_results": []}
+    kinds = {"task": "operational", "energy": "operational", "novelty": "cognitive"}
+    return {"ticks": ticks, "sim_events": sev, "motivation_events": mev, "policy_results": [],
+            "drive_kinds": kinds}
 
 
 def test_every_stage_found_in_a_complete_timeline() -> None:
@@ -61,12 +65,33 @@ def test_each_missing_stage_is_reported() -> None:
                        if not (e["kind"] == "operator_satisfied" and e["detail"]["role"] == "collector")
                        and e["kind"] != "bricks_refilled"]
     for t in d["ticks"][50:]:
-        t["selected_drive"] = "energy"
+        t["selected_drive"] = ""  # the task without a reachable goal, nothing in control
     s = operational_summary(d)
     bad = {k for k, v in s["stages"].items() if not v["ok"]}
     assert bad == {"G3_learned_as_subgoal_of_G8", "basket_filled", "helper_refilled_after_run_out",
                    "novelty_took_over"}
     assert not s["all_stages_ok"]
+
+
+def test_a_need_for_light_during_a_visit_must_be_served() -> None:
+    d = _data()
+    d["ticks"][12]["selected_drive"] = "human"  # the energy need strongest, not served (G3 held)
+    st = operational_summary(d)["stages"]["interrupted_for_light"]
+    assert st["arose"] and not st["ok"] and st["needed"] == [12]
+
+
+def test_a_stage_whose_situation_never_came_is_listed_not_shown() -> None:
+    d = _data()
+    d["ticks"][12]["selected_drive"] = "human"
+    d["ticks"][12]["drives"] = {"task": 0.85, "energy": 0.5, "novelty": 0.3}  # light never low in a visit
+    for t in d["ticks"][48:]:
+        t["selected_drive"] = "energy"  # the helper, called for light, brought bricks too
+        t["drives"] = {"task": 0.85, "energy": 0.9, "novelty": 0.3}
+    s = operational_summary(d)
+    assert s["all_stages_ok"]
+    assert set(s["not_arisen"]) == {"interrupted_for_light", "novelty_took_over"}
+    assert not s["stages"]["novelty_took_over"]["arose"]
+    assert operational_summary(_data())["not_arisen"] == []
 
 
 def test_counts_include_pieces_the_collector_took() -> None:
