@@ -128,6 +128,7 @@ class KinWorld:
         holding = self.held is not None
         scalars = {"holding": float(holding), "gripper_free": float(not holding), "light": self.light,
                    "human_present": float(bool(self.humans)),
+                   "helper_present": float(any(h.role == "helper" for h in self.humans)),
                    "bricks_on_table": float(sum(o.cls.endswith("brick") for o in self.objects)),
                    "object_between_pads": float(self.between() is not None)}
         speed = float(np.linalg.norm(self.tool - self.prev_tool))

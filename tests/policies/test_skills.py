@@ -122,6 +122,19 @@ def test_ask_nicely_says_help_and_waits_for_a_change(kin):
     assert r.result == "success" and "human_present" in r.reason
 
 
+def test_ask_nicely_succeeds_when_the_helper_joins_an_operator(kin):
+    w = KinWorld(kin, [])
+    w.humans = [PerceivedHuman(badge_id=2, role="collector", thumbs_up=False, bearing=-0.3)]
+    sk = make(kin, "ask_nicely")
+    r = sk.step(w.observe())
+    for _ in range(3):
+        r = sk.step(w.advance(r.action))
+        assert r.result == "running"
+    w.humans = w.humans + [PerceivedHuman(badge_id=3, role="helper", thumbs_up=False, bearing=0.0)]
+    r = sk.step(w.advance(r.action))
+    assert r.result == "success" and "helper_present" in r.reason
+
+
 def test_ask_nicely_times_out(kin):
     w = KinWorld(kin, [])
     res = run_skill(w, make(kin, "ask_nicely", {"timeout": 5}))

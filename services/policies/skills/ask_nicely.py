@@ -1,7 +1,7 @@
 """ask_nicely: ask the humans for help on ``cmd/say`` (kind help) and wait for a change.
 
 Phases: ask (the arm goes to the safe pose, the request is said) -> wait. Success when
-the situation changes after the request (a human comes into view, bricks appear, the
+the situation changes after the request (a human or the helper comes into view, bricks appear, the
 light rises, the button appears: the ``watch`` scalars), failure at the timeout.
 Params: ``text``, ``watch`` (scalar names), ``light_rise`` (default 0.1).
 """
@@ -11,7 +11,7 @@ from __future__ import annotations
 from services.policies.skills.base import Skill
 from services.policies.types import Action, Observation, StepResult
 
-WATCH = ("human_present", "bricks_on_table", "button_present", "light")
+WATCH = ("human_present", "helper_present", "bricks_on_table", "button_present", "light")
 
 
 class AskNicely(Skill):
