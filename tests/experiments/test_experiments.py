@@ -195,14 +195,16 @@ def _shifted_scenario(tmp_path: Path) -> Path:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("variant", ["seed2", "seed3-shifted"])
+@pytest.mark.parametrize("variant", ["seed2", "seed3-shifted", "seed5-shifted"])
 def test_the_fig10_stages_hold_for_other_seeds_and_event_times(tmp_path: Path, variant: str) -> None:
     """Issue 8: every Fig. 10 stage in the 400-step operational run, for another seed and
     other operator arrival / button-removal / run-out times. Acceptance test: see
-    docs/experiments.md for which stages were measured to hold."""
+    docs/experiments.md for which stages were measured to hold. Seed 5 shifted: the light
+    need comes while the collector is there, after the button's removal (G3 was
+    "human_present" and already held: no request until the collector left)."""
     exp = load_experiment(EXPERIMENTS["operational"])
     exp.record = False
-    seed = 2 if variant == "seed2" else 3
+    seed = int(variant[4])
     sets: dict[str, list[str]] = {}
     if "shifted" in variant:
         sets["sim_baxter"] = [f"scenario={_shifted_scenario(tmp_path)}"]
@@ -211,6 +213,8 @@ def test_the_fig10_stages_hold_for_other_seeds_and_event_times(tmp_path: Path, v
     summary = operational_summary(r.timeline.to_data())
     failed = {k: v for k, v in summary["stages"].items() if not v["ok"]}
     assert not failed, json.dumps(failed)
+    if variant == "seed5-shifted":
+        assert summary["stages"]["interrupted_for_light"]["arose"], summary["stages"]
 
 
 def test_predicted_behaviour_depends_only_on_the_order() -> None:
