@@ -72,7 +72,8 @@ def run(argv: list[str]) -> int:
     print(json.dumps({k: v for k, v in summary.items() if k != "stages"}, indent=2))
     if "stages" in summary:
         for name, st in summary["stages"].items():
-            print(f"  {'ok ' if st['ok'] else 'NOT'} {name}")
+            mark = "NOT" if not st["ok"] else "ok " if st.get("arose", True) else "n/a"
+            print(f"  {mark} {name}{'' if st.get('arose', True) else ' (its situation did not arise)'}")
     print(f"run directory: {run_dir}")
     return 0 if result.complete else 1
 
