@@ -73,7 +73,7 @@ import numpy as np
 from motive.expr import Expr, ExprError, compile_expr
 from motive.messages import PolicyStatus, WorldModelError
 from motive.regions import AREAS
-from services.policies.exploration import ExploreConfig, Explorer, NoveltyFn
+from services.policies.exploration import KEEP_OUT, ExploreConfig, Explorer, NoveltyFn
 from services.policies.kinematics import ArmKinematics, IKError
 from services.policies.learner import UtilityLearner
 from services.policies.skills import SKILLS, Skill, SkillConfig
@@ -626,7 +626,10 @@ class Executive:
         rng = self.explorer.rng
         pols = [p for p in self.knowledge.policies.values() if p.skill in SKILLS and p.skill not in ("set_down", "safe_pose")]
         rng.shuffle(pols)
-        things = [o for o in obs.objects() if o.cls not in AREAS]
+        # not the task's results (pieces in the storage area or the basket): a random push on a
+        # stored piece after the run-out had the task's G7 put it back, which knocked it apart
+        # and explained the refill away (Fig. 10 seed 9, session 7)
+        things = [o for o in obs.objects() if o.cls not in AREAS and in_area(obs, o) not in KEEP_OUT]
         areas = [o.cls for o in obs.objects() if o.cls in AREAS]
         for p in pols:
             params = dict(p.params)

@@ -15,7 +15,8 @@ motivation service's trajectory buffer); if the query fails or times out, by a l
 buffer of the last M states with the paper's formula (n = 0.5). The most novel
 reachable candidate is executed; a candidate whose path could push a perceived object
 other than towards the middle of the workspace (out of reach: :func:`pushes_outward`), or
-sideways into an assembled piece (it tips over: :func:`knocks_over`), is not used. Every executed step is kept in ``trajectory``. With
+sideways into an assembled piece (it tips over: :func:`knocks_over`), or low over the storage
+area or the basket while they hold something (:func:`over_results`), is not used. Every executed step is kept in ``trajectory``. With
 probability ``policy_prob`` per tick the executive tries a random Table 2 policy of the LTM
 instead (on a random perceived object; ask_nicely needs none), then goes on exploring.
 """
@@ -32,6 +33,7 @@ import msgspec
 import numpy as np
 
 from motive.messages import PerceivedObject
+from motive.regions import in_footprint
 from services.policies.kinematics import ArmKinematics, IKError
 from services.policies.skills.base import Skill, SkillConfig, in_area
 from services.policies.types import Action, Observation, StepResult
@@ -132,6 +134,37 @@ def knocks_over(obs: Observation, target: np.ndarray, contact: float = 0.08, cle
         if _segment_distance(object_middle(o), obs.tool, target) <= contact:
             return True
     return False
+
+
+def over_results(obs: Observation, target: np.ndarray, clear: float = 0.03, margin: float = 0.05,
+                 samples: int = 8) -> bool:
+    """The straight tool path to ``target`` passes over a ``KEEP_OUT`` area that holds objects
+    (its footprint grown by ``margin``: the hand is wider than the fingers) lower than
+    ``clear`` above the highest of them (the basket's rim counts). Exploration leaves the
+    task's results alone: its low moves over the storage area pushed and tipped stored
+    pieces, which gave the robot loose bricks after the run-out (Fig. 10 seed 11, session 7).
+    From a tool already low there (a skill left it so) a move up and out is allowed."""
+    objs = obs.objects()
+    tops: list[tuple[PerceivedObject, float]] = []
+    for a in objs:
+        if a.cls not in KEEP_OUT:
+            continue
+        inside = [float(o.position[2]) for o in objs
+                  if o.size[2] > 0.005 and o.track_id != a.track_id and in_area(obs, o) == a.cls]
+        if a.size[2] > 0.005:
+            inside.append(float(a.position[2]))
+        if inside:
+            tops.append((a, max(inside)))
+    if not tops:
+        return False
+
+    def low_over(p: np.ndarray) -> bool:
+        return any(p[2] < top + clear and in_footprint(p[:2], a.position, a.size, -margin) for a, top in tops)
+
+    target = np.asarray(target, dtype=float)
+    if low_over(obs.tool):
+        return low_over(target) or float(target[2]) < float(obs.tool[2])
+    return any(low_over(obs.tool + s * (target - obs.tool)) for s in np.linspace(0.0, 1.0, samples + 1)[1:])
 
 
 def swings(obs: Observation, q: np.ndarray, target: np.ndarray, table_z: float, low: float = 0.08) -> bool:
@@ -266,7 +299,7 @@ class Explorer:
         nov, source = self.score(obs, preds)
         centre = self.cfg.centre()
         order = [k for k in np.argsort(-nov) if not pushes_outward(obs, cands[int(k)], centre)
-                 and not knocks_over(obs, cands[int(k)])]
+                 and not knocks_over(obs, cands[int(k)]) and not over_results(obs, cands[int(k)])]
         swung, tz = False, self.table_z(obs)
         for k in order[: self.cfg.max_ik]:  # bounded: a failing IK costs tens of ms
             t = cands[int(k)]

@@ -93,3 +93,42 @@ def test_no_candidate_aims_at_a_stored_piece(kin):
     at = [t for _ in range(5) for t in ex.candidates(obs)[: ex.cfg.candidates // 2]]
     assert all(np.linalg.norm(t[:2] - np.array([0.62, -0.40])) > 0.03 for t in at)
     assert sum(np.linalg.norm(t[:2] - np.array([0.70, -0.10])) < 0.03 for t in at) >= len(at) // 2
+
+
+def test_exploration_keeps_low_moves_off_the_storage_area_while_it_holds_pieces(kin):
+    """No step passes lower than 3 cm above the stored pieces over the storage area (grown by
+    5 cm): low moves there pushed and tipped stored pieces (Fig. 10 seed 11, session 7). An
+    empty storage area is free to explore."""
+    from services.policies.exploration import over_results
+
+    storage = Obj("storage_area", [0.62, -0.40], size=[0.2, 0.2, 0.0], flat=True)
+    stored = Obj("assembled_piece", [0.58, -0.44], size=[0.045, 0.045, 0.08])
+    w = KinWorld(kin, [storage, stored])
+    obs = w.observe()
+    top = obs.objects("assembled_piece")[0].position[2]
+    ex = Explorer(kin, ExploreConfig(seed=4))
+    q = kin.ik(np.array([0.66, -0.22, TABLE_Z + 0.16]), seed=obs.q).q
+    obs = w.advance(Action(arm=q))
+    assert not over_results(obs, obs.tool)
+    low_over = 0
+    for _ in range(40):
+        res = ex.step(obs)
+        t = np.asarray(res.action.tool_target if res.action.tool_target is not None else obs.tool)
+        for s in np.linspace(0.0, 1.0, 9):
+            p = obs.tool + s * (t - obs.tool)
+            if p[2] < top + 0.03 and abs(p[0] - 0.62) <= 0.15 and abs(p[1] + 0.40) <= 0.15:
+                low_over += 1
+        obs = w.advance(res.action)
+        stored.xy = [0.58, -0.44]
+        obs = w.observe()
+    assert low_over == 0, low_over
+    # the check itself: low into the area with a piece in it, not with the area empty
+    low = np.array([0.62, -0.40, TABLE_Z + 0.03])
+    assert over_results(obs, low)
+    empty = KinWorld(kin, [storage]).observe()
+    assert not over_results(empty, low)
+    # from low over the area (a skill left the tool there): up and out, but not along it
+    q = kin.ik(np.array([0.60, -0.36, TABLE_Z + 0.07]), seed=obs.q).q
+    obs = w.advance(Action(arm=q))
+    assert over_results(obs, obs.tool + [0.05, 0.0, 0.0])
+    assert not over_results(obs, np.array([0.66, -0.15, TABLE_Z + 0.15]))

@@ -394,3 +394,22 @@ def test_a_crowded_storage_area_gets_the_spot_farthest_from_its_pieces(kin):
     clear = min(float(np.linalg.norm(spot[:2] - np.array(o.xy))) for o in stored)
     assert clear >= 0.065, (spot, clear)
     assert float((0.0965 - np.abs(spot[:2] - np.array([0.621, -0.401]))).min()) >= 0.045 - 1e-6
+
+
+def test_random_policies_leave_stored_pieces_alone(kin):
+    """A random Table 2 policy takes an object outside the storage area and the basket: a
+    random push on a stored piece after the run-out had the task put it back, and the put
+    knocked it apart (Fig. 10 seed 9, session 7)."""
+    from types import SimpleNamespace
+
+    from services.policies.executive import Executive, ExecutiveConfig
+
+    knowledge = SimpleNamespace(policies={"push": SimpleNamespace(id="push", skill="push_object", params={})})
+    ex = Executive(ExecutiveConfig(), kin, knowledge, None)
+    storage = Obj("storage_area", [0.62, -0.40], size=[0.2, 0.2, 0.0], flat=True)
+    stored = Obj("assembled_piece", [0.62, -0.40], size=[0.045, 0.045, 0.08])
+    loose = Obj("green_brick", [0.70, -0.10])
+    for objects, want in (([storage, stored], None), ([storage, stored, loose], "green_brick")):
+        obs = KinWorld(kin, objects).observe()
+        picks = {(c[2].get("object") if c else None) for c in (ex._random_policy(obs) for _ in range(20))}
+        assert picks == {want}, picks
