@@ -16,7 +16,7 @@ repeated on the histogram-equalised image and the markers are merged by id.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -92,3 +92,38 @@ class HumanDetector:
                 badges.append(Human(-1, "unknown", True, u, v, w))
         badges.sort(key=lambda h: h.u)
         return badges
+
+
+class PresenceMemory:
+    """Humans stay in view for ``keep`` frames after their badge was last seen, as last seen.
+
+    A person does not vanish for a frame: the arm passing in front of the head camera hides a
+    badge's corner (Fig. 10 seed 7, session 7: the collector was lost every other tick while
+    the arm went to and fro, the human drive and its goal flipped with it, and the basket was
+    never filled). A card with no badge (identity unknown) is not remembered.
+    """
+
+    def __init__(self, keep: int) -> None:
+        if keep < 0:
+            raise ValueError(f"humans.keep_frames must be >= 0, got {keep}")
+        self.keep = keep
+        self._last: dict[int, tuple[int, Human]] = {}  # badge id -> (frame, as last seen)
+        self._frame = 0
+
+    def update(self, seen: list[Human]) -> list[Human]:
+        """The humans of this frame: those seen, plus those seen within the last ``keep``."""
+        self._frame += 1
+        for h in seen:
+            if h.badge_id >= 0:
+                self._last[h.badge_id] = (self._frame, h)
+        ids = {h.badge_id for h in seen}
+        out = list(seen)
+        for bid, (frame, h) in list(self._last.items()):
+            if bid in ids:
+                continue
+            if self._frame - frame <= self.keep:
+                out.append(replace(h))
+            else:
+                del self._last[bid]
+        out.sort(key=lambda h: h.u)
+        return out
