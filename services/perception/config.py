@@ -147,6 +147,20 @@ class Config(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     # which the goals and the task drive take for a piece put there (delta(count) > 0.5).
     # A real arrival shows at once; a piece taken out shows this many frames - 1 late.
     count_hold_frames: int = 3
+    # pieces lying in these regions do not move by themselves: one that was seen there and is
+    # not detected now is kept until its place is seen empty (depth shows the table or
+    # something lower than its top over most of its top face), not only while something covers
+    # its centre. Dropped while a finger or the arm hid part of it, a stored piece came back as
+    # a new track and read as a piece stored (Fig. 9 session 6, case a). [] turns it off
+    keep_placed_in: list[str] = msgspec.field(default_factory=lambda: ["storage_area", "basket"])
+    # this fraction of a kept piece's top face showing lower than its top: its place is empty
+    # (less: a piece remembered a little off, by a view of a part of it, was dropped though it
+    # was still there)
+    place_empty: float = 0.75
+    # m (xy): two pieces stand at least a brick's side (4 cm) apart; a new detection of a piece
+    # nearer than this to one already known (or to the held one) is a part of that one (the
+    # hand hides the rest), not a new piece
+    same_piece_xy: float = 0.035
     keep_in_dark_below: float = 0.25
     objects: ObjectsConfig = msgspec.field(default_factory=ObjectsConfig)
     tracking: TrackingConfig = msgspec.field(default_factory=TrackingConfig)

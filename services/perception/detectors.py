@@ -13,7 +13,11 @@
   nearest the tip in xy within ``held_radius``) is remembered; when holding begins, that is
   the held object and its class is kept while holding lasts (from above, a lifted assembled
   piece shows only its orange top). A piece seen at the tip while holding is the held one
-  (excluded from the table counts). Seen as an assembled piece when holding begins (the
+  (excluded from the table counts): the nearest within ``part_xy`` of the tip in xy, unless it
+  is a track known before, other than the held one, off the tip's centre (a neighbour the
+  hand passes: marked held, a stored piece beside the one grasped fell out of the stored
+  count); every new track within ``part_xy`` (the held piece in bits between the fingers) is
+  held too. Seen as an assembled piece when holding begins (the
   object still where it lay), or with the green brick seen under its orange, it upgrades the
   class; later, lifted, it does not: a single brick lifted by a brick's height shows what
   a piece shows from above (its top two brick heights over the table).
@@ -99,8 +103,11 @@ def membership(objs: list[SceneObject]) -> None:
 class GraspMemory:
     """Which object the primary gripper holds (see module doc)."""
 
-    def __init__(self, radius: float) -> None:
+    def __init__(self, radius: float, part_xy: float = 0.0) -> None:
         self.radius = radius
+        # m (xy, 0: any): while holding, a piece seen this near the tip may be (a part of) the
+        # held one; farther, it is a neighbour the hand passes
+        self.part_xy = part_xy
         self.held_cls = ""
         self.held_id = -1
         self._holding = False
@@ -108,9 +115,10 @@ class GraspMemory:
 
     def update(
         self, holding: bool, tip: np.ndarray | None, objs: list[SceneObject],
-        tracks: list[tuple[int, str, np.ndarray]],
+        tracks: list[tuple[int, str, np.ndarray]], new: set[int] | frozenset[int] = frozenset(),
     ) -> None:
-        """``tracks``: (id, class, last position) of live tracks, including recently missed."""
+        """``tracks``: (id, class, last position) of live tracks, including recently missed;
+        ``new``: the ids of the tracks that began this frame."""
         if tip is None:
             self._holding, self._cand = holding, None
             self.held_cls, self.held_id = ("unknown" if holding else ""), -1
@@ -125,9 +133,14 @@ class GraspMemory:
             self._holding = False
             self.held_cls, self.held_id = "", -1
             return
+
+        def xy(o: SceneObject) -> float:
+            return float(np.linalg.norm((o.position - tip)[:2]))
+
         near = [
             (float(np.linalg.norm(o.position - tip)), o) for o in objs
             if o.cls in PIECES and np.linalg.norm(o.position - tip) <= self.radius
+            and (self.part_xy <= 0 or xy(o) < self.part_xy)
         ]
         seen = min(near, key=lambda x: x[0])[1] if near else None
         began = not self._holding
@@ -138,6 +151,11 @@ class GraspMemory:
                 self.held_id, self.held_cls = seen.track_id, seen.cls
             else:
                 self.held_id, self.held_cls = -1, "unknown"
+        # the seen one is the held piece unless it is a piece known before, other than the held
+        # one, not right at the tip: a neighbour the hand passes (or touches, grasping beside it)
+        neighbour = seen is not None and self.part_xy > 0 and self.held_id not in (-1, seen.track_id)
+        if neighbour and seen.track_id not in new and xy(seen) >= self.part_xy / 2:
+            seen = None
         if seen is not None:
             seen.held = True
             # seen assembled in the hand where it lay, or on its green brick: more than memory
@@ -146,6 +164,9 @@ class GraspMemory:
                 self.held_cls = seen.cls
             if self.held_id == -1:
                 self.held_id = seen.track_id
+        for _, o in near:  # the held piece in bits between the fingers: each bit is held
+            if o.track_id in new:
+                o.held = True
         for o in objs:
             if o.track_id == self.held_id:
                 o.held = True

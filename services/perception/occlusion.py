@@ -16,6 +16,24 @@ no evidence that a remembered object is gone: it is kept as long as the depth im
 shows something at its height where it was (depth does not need visible light). Objects
 that first appear in the dark are not seen: their colour is unknown.
 
+Pieces lying in the storage area or the basket (``keep_placed_in``) do not move by
+themselves: one seen there and not detected now is kept until its place is seen empty, i.e.
+depth over at least ``place_empty`` (3/4) of the middle of its top face shows something lower
+than its top (the table, the area, the green brick of a piece that came apart), at the place
+where it was last seen whole (a view of a part of it, or of the one blob it makes with a
+neighbour, is centred elsewhere). A finger or the arm hiding part of it, or its neighbour's
+view taking its track, no longer drop it; a piece taken away (by the robot, or with the basket
+by the collector) or knocked over is gone as soon as its place shows. (Dropped, it came back
+as a new track, and the stored count rose for a piece that had been there all along: Fig. 9
+session 6, case a.)
+
+Parts are not pieces (``same_piece_xy``: two pieces stand at least a brick's side apart). A
+piece seen for the first time (a new track) that near one already known, or the held one, is
+a part of that one: the hand lowering a piece into the storage area shows its top in bits
+between the fingers; each bit was a new track, a piece stored, then kept where the hand had
+been. A brick that near an assembled piece's centre and lower than its top is the piece's
+green seen past its orange (perspective), not a brick beside it.
+
 A remembered brick whose place an assembled piece now covers (its centre within
 ``absorbed_xy`` of the piece's, below its top) is not kept: it is part of that piece (an
 orange put on a green one; the orange released there), and its track ends. Kept, such a
@@ -30,6 +48,7 @@ import copy
 import cv2
 import numpy as np
 
+from motive.regions import AREAS, area_containing
 from services.perception.detectors import BRICKS, PIECES, SceneObject
 from services.perception.objects import CameraModel
 from services.perception.tracking import Tracker
@@ -66,10 +85,37 @@ def still_there(cam: CameraModel, depth: np.ndarray, pos: np.ndarray, margin: fl
     return m is not None and m[0] < m[1] + 0.5 * margin
 
 
+def place_shows(cam: CameraModel, depth: np.ndarray, obj: SceneObject, margin: float,
+                half: float = 0.012, n: int = 5) -> tuple[int, int, int]:
+    """(points nearer, at its top, lower) of an ``n`` x ``n`` grid over the middle of an
+    object's top face (+- ``half`` m around its centre): what the depth shows where it lies."""
+    near = at = low = 0
+    for dx in np.linspace(-half, half, n):
+        for dy in np.linspace(-half, half, n):
+            m = depth_at(cam, depth, obj.position + np.array([dx, dy, 0.0]))
+            if m is None:
+                continue
+            if m[0] < m[1] - margin:
+                near += 1
+            elif m[0] < m[1] + 0.5 * margin:
+                at += 1
+            else:
+                low += 1
+    return near, at, low
+
+
 class SceneMemory:
     def __init__(self, margin: float = 0.03, region_keep: float = 0.8, cover_above: float = 0.10,
-                 absorbed_xy: float = 0.025) -> None:
+                 absorbed_xy: float = 0.025, keep_placed_in: tuple[str, ...] = (),
+                 place_empty: float = 0.75, same_piece_xy: float = 0.0,
+                 piece_side: float = 0.04) -> None:
         self.margin = margin
+        self.keep_placed_in = tuple(keep_placed_in)  # regions whose pieces stay until seen gone
+        self.place_empty = place_empty  # this fraction of the top face lower: the place is empty
+        self.same_piece_xy = same_piece_xy  # m: a new piece this near a known one is part of it
+        self.piece_side = piece_side  # m, side of a brick's top face
+        self.whole_frac = 0.75  # a view narrower than this of a piece's side shows a part of it
+        self.full: dict[int, np.ndarray] = {}  # track id -> where it was last seen whole
         self.absorbed_xy = absorbed_xy  # m: a brick this near a piece's centre, under it, is part of it
         self.region_keep = region_keep
         self.cover_above = cover_above  # a region is covered by what is this high over the table
@@ -131,6 +177,7 @@ class SceneMemory:
         """
         seen = {o.track_id for o in scene}
         out = list(scene)
+        areas = [(o.cls, o.position, o.size) for o in scene if o.cls in AREAS]
         for tid in list(tracker.tracks):
             if tid in seen or tid not in self.objects:
                 continue
@@ -153,8 +200,79 @@ class SceneMemory:
                 o.held = False
                 tracker.touch(tid)
                 out.append(o)
+            else:
+                placed = copy.copy(old)
+                if tid in self.full:  # where it was last seen whole
+                    placed.position = self.full[tid].copy()
+                if self._placed_and_there(cam, depth, placed, areas):
+                    placed.pixels = 0
+                    placed.held = False
+                    tracker.touch(tid)
+                    out.append(placed)
+        out = self._drop_parts(out, seen, tracker)
         out = self._drop_absorbed(out, seen, tracker)
         self.objects = {o.track_id: o for o in out if o.track_id >= 0}
+        self._remember_whole(out, seen)
+        return out
+
+    def _remember_whole(self, objs: list[SceneObject], seen: set[int]) -> None:
+        """Where each piece was last seen whole: a view of a part of it (narrower than
+        ``whole_frac`` of a piece's side: the rest hidden, or the one blob it makes with a
+        neighbour) is centred elsewhere. Kept at such a centre, a piece taken away under the
+        arm stayed, its place overlapping the neighbour's."""
+        full = {}
+        for o in objs:
+            if o.cls not in PIECES or o.held:
+                continue
+            whole = bool(np.all(o.size[:2] >= self.whole_frac * self.piece_side))
+            if o.track_id in seen and whole:
+                full[o.track_id] = o.position.copy()
+            elif o.track_id in self.full:
+                full[o.track_id] = self.full[o.track_id]
+        self.full = full
+
+    def _placed_and_there(self, cam: CameraModel, depth: np.ndarray, old: SceneObject,
+                          areas: list) -> bool:
+        """A piece (not held now: one just released too) that lies in one of ``keep_placed_in``
+        as the regions are now, and whose place is not seen empty."""
+        if old.cls not in PIECES or area_containing(old.position, areas) not in self.keep_placed_in:
+            return False
+        near, at, low = place_shows(cam, depth, old, self.margin)
+        total = near + at + low
+        return total > 0 and low < self.place_empty * total
+
+    def _drop_parts(self, objs: list[SceneObject], seen: set[int],
+                    tracker: Tracker) -> list[SceneObject]:
+        """``objs`` less the parts of other objects (see module doc): pieces seen for the first
+        time this frame within ``same_piece_xy`` of a piece known before, and bricks that near
+        an assembled piece's centre, below its top; their tracks end."""
+        if self.same_piece_xy <= 0:
+            return objs
+
+        def new(o: SceneObject) -> bool:
+            t = tracker.tracks.get(o.track_id)
+            return o.track_id in seen and t is not None and t.age == 1
+
+        def near(a: SceneObject, b: SceneObject) -> bool:
+            return float(np.linalg.norm(a.position[:2] - b.position[:2])) < self.same_piece_xy
+
+        known = [o for o in objs if o.cls in PIECES and not new(o)]
+        pieces = [o for o in objs if o.cls == "assembled_piece" and not o.held]
+        out = []
+        for o in objs:
+            part = o.cls in PIECES and new(o) and any(
+                (k.held or k.cls in (o.cls, "assembled_piece")) and near(k, o) for k in known
+            )
+            # a brick lower than a piece's top within a brick's side of its centre: the piece's
+            # green seen past its orange (perspective), not a brick beside it
+            part = part or (o.cls in BRICKS and not o.held and any(
+                p is not o and near(p, o)
+                and float(p.position[2]) > float(o.position[2]) + 0.5 * self.margin for p in pieces
+            ))
+            if part:
+                tracker.tracks.pop(o.track_id, None)
+                continue
+            out.append(o)
         return out
 
     def _drop_absorbed(self, objs: list[SceneObject], seen: set[int], tracker: Tracker) -> list[SceneObject]:

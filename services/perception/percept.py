@@ -137,10 +137,13 @@ class PerceptionCore:
         self.humans = HumanDetector(cfg.humans)
         self.tracker = Tracker(cfg.tracking)
         self.attention = Attention(cfg.attention)
-        self.grasp = GraspMemory(cfg.held_radius)
+        self.grasp = GraspMemory(cfg.held_radius, cfg.same_piece_xy)
         self.memory = SceneMemory(cfg.occlusion_margin, cfg.region_keep, cfg.region_cover_above,
-                                  cfg.objects.assembled_xy_tol)
+                                  cfg.objects.assembled_xy_tol, tuple(cfg.keep_placed_in),
+                                  cfg.place_empty, cfg.same_piece_xy,
+                                  math.sqrt(cfg.objects.classes["orange_brick"].footprint) or 0.04)
         self._count_history: dict[str, deque[float]] = {}
+        self._counted: dict[str, set[int]] = {}  # track ids each held count counted last frame
         self._singles = {n for n, c in cfg.objects.classes.items() if c.single}
         self.errors: Counter[str] = Counter()
         self.counts: Counter[str] = Counter()  # how often a path was taken (head_searched_ahead)
@@ -201,12 +204,21 @@ class PerceptionCore:
                     effort = max(effort, abs(e) / lim)
         return tips, speed, min(1.0, effort)
 
-    HELD_COUNTS = ("pieces_in_storage", "pieces_in_basket")
+    HELD_COUNTS = {"pieces_in_storage": "storage_area", "pieces_in_basket": "basket"}
 
-    def _hold_counts(self, s: dict[str, float]) -> None:
-        """Each of ``HELD_COUNTS`` becomes its largest value over the last frames (config)."""
-        for k in self.HELD_COUNTS:
+    def _hold_counts(self, s: dict[str, float], scene: list[SceneObject], holding: bool) -> None:
+        """Each of ``HELD_COUNTS`` becomes its largest value over the last frames (config),
+        unless a piece counted there in the last frame is the one the hand holds now: a piece
+        taken out shows at once (it showed ``count_hold_frames`` - 1 frames late, 2 ticks of a
+        stored count one too high at every grasp in the storage area)."""
+        for k, region in self.HELD_COUNTS.items():
             h = self._count_history.setdefault(k, deque(maxlen=max(1, self.cfg.count_hold_frames)))
+            if holding and self.grasp.held_id in self._counted.get(k, ()):
+                h.clear()
+            self._counted[k] = {
+                o.track_id for o in scene
+                if o.cls == "assembled_piece" and not o.held and o.inside == region
+            }
             h.append(s[k])
             s[k] = max(h)
         s["in_storage"] = float(s["pieces_in_storage"] > 0)
@@ -240,7 +252,8 @@ class PerceptionCore:
             for o, i in zip(scene, ids, strict=True):
                 o.track_id = i
             live = [(t.track_id, t.cls, t.position) for t in self.tracker.tracks.values()]
-            self.grasp.update(holding, primary_tip, scene, live)
+            new = {t.track_id for t in self.tracker.tracks.values() if t.age == 1}
+            self.grasp.update(holding, primary_tip, scene, live, new)
             self._light = lightmod.estimate(lightmod.brightness(stats, cfg.light.source), cfg.light)
             if cfg.keep_occluded:
                 scene = self.memory.carry(
@@ -257,7 +270,7 @@ class PerceptionCore:
             self.grasp.update(holding, primary_tip, self._scene, live)
         scene = self._scene
         s = counts(scene, holding, self.grasp.held_cls)
-        self._hold_counts(s)
+        self._hold_counts(s, scene, holding)
 
         if before_head is not None:
             before_head()
