@@ -104,6 +104,9 @@ class HumansConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     thumbs_max_dx: float = 2.0  # max distance (badge widths) of a card from that expected spot
     dim_level: float = 20.0  # median grey below which detection is repeated on an equalised image
     # (light below ~0.1; above it the noisy equalised pass finds nothing more and costs 2-3x)
+    # a human stays in view this many head frames after the badge was last seen (the arm passing
+    # in front of the head camera hides a badge for a frame or two: PresenceMemory)
+    keep_frames: int = 2
 
 
 class LightConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):

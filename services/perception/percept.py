@@ -39,7 +39,7 @@ from services.perception.detectors import (
     counts,
     membership,
 )
-from services.perception.humans import Human, HumanDetector
+from services.perception.humans import Human, HumanDetector, PresenceMemory
 from services.perception.kinematics import ARM_JOINTS, Kinematics, tip_link
 from services.perception.objects import CameraModel, ObjectDetector
 from services.perception.occlusion import SceneMemory
@@ -135,6 +135,7 @@ class PerceptionCore:
         self.kin = kin or Kinematics(cfg.urdf_path or None)
         self.objects = ObjectDetector(cfg.objects)
         self.humans = HumanDetector(cfg.humans)
+        self.presence = PresenceMemory(cfg.humans.keep_frames)
         self.tracker = Tracker(cfg.tracking)
         self.attention = Attention(cfg.attention)
         self.grasp = GraspMemory(cfg.held_radius, cfg.same_piece_xy)
@@ -278,12 +279,12 @@ class PerceptionCore:
         if inp.head is not None and pre is not None and pre[0] is inp.head and pre[1] is inp.head_info:
             # the same frame and info, decoded and searched ahead of the tick (detect_humans)
             self.counts["head_searched_ahead"] += 1
-            self._people = pre[2]
+            self._people = self.presence.update(pre[2])
             self._people_cam = self._camera(inp.head_info)
         else:
             head = self._frame("head", inp.head, inp.head_info, False)
             if head is not None:
-                self._people = self.humans.detect(head[0])
+                self._people = self.presence.update(self.humans.detect(head[0]))
                 self._people_cam = self._camera(inp.head_info)
             elif inp.head is not None and "head" not in stale:
                 stale.append("head")
