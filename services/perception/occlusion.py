@@ -32,7 +32,11 @@ piece seen for the first time (a new track) that near one already known, or the 
 a part of that one: the hand lowering a piece into the storage area shows its top in bits
 between the fingers; each bit was a new track, a piece stored, then kept where the hand had
 been. A brick that near an assembled piece's centre and lower than its top is the piece's
-green seen past its orange (perspective), not a brick beside it.
+green seen past its orange (perspective), not a brick beside it. A remembered piece, hidden
+or not, where a piece of its class is seen whole (one piece's size) is that one under another
+track: a piece released beside a stored one showed as one blob with it, which took the stored
+one's track; the released one, kept under the hand, and that track's next view of it counted
+it twice.
 
 A remembered brick whose place an assembled piece now covers (its centre within
 ``absorbed_xy`` of the piece's, below its top) is not kept: it is part of that piece (an
@@ -192,9 +196,9 @@ class SceneMemory:
                 o.held = True
                 tracker.touch(tid, o.position)
                 out.append(o)
-            elif covered(cam, depth, old.position, self.margin) or (
+            elif (covered(cam, depth, old.position, self.margin) or (
                 dark and still_there(cam, depth, old.position, self.margin)
-            ):
+            )) and not (old.cls in PIECES and self._seen_there(old, scene)):
                 o = copy.copy(old)
                 o.pixels = 0
                 o.held = False
@@ -204,7 +208,9 @@ class SceneMemory:
                 placed = copy.copy(old)
                 if tid in self.full:  # where it was last seen whole
                     placed.position = self.full[tid].copy()
-                if self._placed_and_there(cam, depth, placed, areas):
+                if self._placed_and_there(cam, depth, placed, areas) and not self._seen_there(
+                    placed, scene
+                ):
                     placed.pixels = 0
                     placed.held = False
                     tracker.touch(tid)
@@ -214,6 +220,17 @@ class SceneMemory:
         self.objects = {o.track_id: o for o in out if o.track_id >= 0}
         self._remember_whole(out, seen)
         return out
+
+    def _seen_there(self, placed: SceneObject, scene: list[SceneObject]) -> bool:
+        """A piece of its class seen whole (one piece's size) where ``placed`` was remembered:
+        that is it, under another track (the neighbour's view took its track)."""
+        side = self.piece_side
+        return any(
+            o.cls in (placed.cls, "assembled_piece") and not o.held
+            and bool(np.all((o.size[:2] >= self.whole_frac * side) & (o.size[:2] <= 1.4 * side)))
+            and float(np.linalg.norm(o.position[:2] - placed.position[:2])) < self.same_piece_xy
+            for o in scene
+        )
 
     def _remember_whole(self, objs: list[SceneObject], seen: set[int]) -> None:
         """Where each piece was last seen whole: a view of a part of it (narrower than
