@@ -4,7 +4,7 @@ novel one executed.
 A candidate is a gripper target over the table (random, within ``max_step`` of the tool,
 low over the table more often than high, so that objects get touched by chance); a
 fraction (``object_fraction``) are aimed at perceived objects (not those in the storage
-area or the basket: the task's results): over one, or, from above it
+area, the assembly area or the basket: the task's work): over one, or, from above it
 (within 10 cm, on a steep line), straight down to its middle (between the open fingers,
 where the close-gripper reflex may catch it; a kinematic prediction of the range sensor
 marks such a candidate, so it is novel while that state is rare). Low moves are straight (fine) steps, as the skills make them. Its
@@ -16,7 +16,7 @@ buffer of the last M states with the paper's formula (n = 0.5). The most novel
 reachable candidate is executed; a candidate whose path could push a perceived object
 other than towards the middle of the workspace (out of reach: :func:`pushes_outward`), or
 sideways into an assembled piece (it tips over: :func:`knocks_over`), or low over the storage
-area or the basket while they hold something (:func:`over_results`), is not used. Every executed step is kept in ``trajectory``. With
+area, the assembly area or the basket while they hold something (:func:`over_results`), is not used. Every executed step is kept in ``trajectory``. With
 probability ``policy_prob`` per tick the executive tries a random Table 2 policy of the LTM
 instead (on a random perceived object; ask_nicely needs none), then goes on exploring.
 """
@@ -40,7 +40,11 @@ from services.policies.types import Action, Observation, StepResult
 
 log = logging.getLogger("policies.exploration")
 
-KEEP_OUT = ("storage_area", "basket")  # areas whose objects exploration does not aim at
+# areas whose objects are the task's work, done or under way, which exploration leaves alone
+# (aims at, low moves over, random policies on): a brick waiting in the assembly area, caught by
+# the grasp reflex after the run-out, had the task put it back while the helper's refill came
+# (nothing learned: the pursuit explained it; Fig. 10 seed 4 shifted, session 7)
+KEEP_OUT = ("storage_area", "assembly_area", "basket")
 MAX_JOINT_STEP = 1.2  # rad: a one-tick motion that turns a joint more is a posture change, not a step
 
 NoveltyFn = Callable[[list[str], list[list[float]]], "list[float] | None"]

@@ -132,3 +132,19 @@ def test_exploration_keeps_low_moves_off_the_storage_area_while_it_holds_pieces(
     obs = w.advance(Action(arm=q))
     assert over_results(obs, obs.tool + [0.05, 0.0, 0.0])
     assert not over_results(obs, np.array([0.66, -0.15, TABLE_Z + 0.15]))
+
+
+def test_a_brick_waiting_in_the_assembly_area_is_left_alone(kin):
+    """The task's work under way: a green brick in the assembly area is neither aimed at nor
+    passed low over (Fig. 10 seed 4 shifted, session 7: the reflex caught it after the
+    run-out, and putting it back hid the refill's lesson)."""
+    from services.policies.exploration import over_results
+
+    area = Obj("assembly_area", [0.66, -0.16], size=[0.14, 0.14, 0.0], flat=True)
+    waiting = Obj("green_brick", [0.66, -0.16], size=[0.04, 0.04, 0.04])
+    w = KinWorld(kin, [area, waiting, Obj("orange_brick", [0.75, -0.40], size=[0.04, 0.04, 0.04])])
+    obs = w.observe()
+    ex = Explorer(kin, ExploreConfig(seed=2, object_fraction=0.5))
+    at = [t for _ in range(5) for t in ex.candidates(obs)[: ex.cfg.candidates // 2]]
+    assert all(np.linalg.norm(t[:2] - np.array([0.66, -0.16])) > 0.03 for t in at)
+    assert over_results(obs, np.array([0.66, -0.16, TABLE_Z + 0.03]))
