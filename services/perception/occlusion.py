@@ -271,7 +271,11 @@ class SceneMemory:
             return o.track_id in seen and t is not None and t.age == 1
 
         def near(a: SceneObject, b: SceneObject) -> bool:
-            return float(np.linalg.norm(a.position[:2] - b.position[:2])) < self.same_piece_xy
+            """``b`` within ``same_piece_xy`` of ``a``, as seen now or where last seen whole."""
+            places = [a.position] + ([self.full[a.track_id]] if a.track_id in self.full else [])
+            return any(
+                float(np.linalg.norm(p[:2] - b.position[:2])) < self.same_piece_xy for p in places
+            )
 
         known = [o for o in objs if o.cls in PIECES and not new(o)]
         pieces = [o for o in objs if o.cls == "assembled_piece" and not o.held]
