@@ -3,10 +3,13 @@
 Each tick: the sample (distance to the goal's object, gripper speed) is added to the
 model's trace, closed as reached when the motivation service reports the goal achieved
 (or, without motivation, when the world model was surprised by the goal's object); no
-sample while the gripper holds what it caught (the effect goes on, nothing is reached);
-a few SGD steps; then N candidate tool targets are predicted kinematically (next
-distance, next speed) and the one of highest expected utility is executed, with an
-exploration rate that falls as the goal is reached more often. The candidates are
+sample while the gripper holds what it caught (the effect goes on, nothing is reached) nor
+in the two ticks after it let go, nor while the object is only remembered (hidden by the
+arm: :meth:`UtilityLearner.samples_now`); a few SGD steps; then N candidate tool targets
+are predicted kinematically (next distance, next speed) and the one of highest expected
+utility is executed, with an exploration rate that falls as the goal is reached more often
+(until the first reach every candidate is random: the model knows nothing yet). The
+candidates are
 parametrised so that following the model's gradient ("closer", and for a grasp "slower")
 leads to the effect:
 
@@ -75,6 +78,19 @@ class UtilityLearner:
         self.still_ticks = 4
         self.unstick_step = 0.03  # m
         self._recent: deque[tuple[int, np.ndarray]] = deque(maxlen=self.still_ticks + 1)
+        # no sample in the ticks right after the holding sensor went off (the effect's end: the
+        # piece let go of lies between the open pads, the arm still): not a state on the way
+        # to a reach. Measured (bootstrap seed 5, session 7): such states at distance ~0,
+        # speed 0, labelled by the next reach 3-12 ticks later (targets 0-0.3), outweighed the
+        # reaches' own (0.02 m, 0 m/s) samples and the grasp model rose with speed
+        self.after_holding = 2  # ticks
+        self._held_at = -10**9  # the last tick the holding sensor was on
+        # ticks a remembered (hidden) object's position is still a sample: 0. Measured on
+        # bootstrap seeds 1-7 (session 7): with 0, 6 of 7 learn both skills (seed 2's push
+        # model then has no sample at contact: rated slow above fast there); with 3, seed 2's
+        # push was not mastered in 800; with no limit, seeds 3 and 5 did not learn both
+        self.trust_hidden = 0
+        self._seen_at = -10**9  # the last tick the goal's object was seen (pixels > 0)
 
     def _object(self, obs: Observation):
         if self.cls:
@@ -98,29 +114,52 @@ class UtilityLearner:
         half its height down): 0 = between the pads, where the candidates are measured to."""
         return float(np.linalg.norm(object_middle(o) - obs.tool))
 
+    def samples_now(self, obs: Observation, o, achieved: bool) -> bool:
+        """Whether this tick is a sample of the goal's trace: always when the goal was reached;
+        not while the gripper holds what it caught (the effect goes on) nor for
+        ``after_holding`` ticks after it let go (the effect's end); not while the goal's
+        object is only remembered (``pixels`` 0: the arm hides it from the ceiling camera)
+        for more than ``trust_hidden`` ticks: its distance is then to where it was last
+        seen, and the arm that hides it may have moved it. Measured (bootstrap seed 5,
+        session 7): a push made while the closing fingers hid the brick was seen only 12 ticks later, when the arm moved off; meanwhile
+        the learner crept at 6-17 mm/s around the remembered place, 6 cm from the brick, and
+        those states were labelled as the push's approach (the push model rated slow above
+        fast at contact)."""
+        if obs.holding:
+            self._held_at = obs.tick
+        if o is not None and getattr(o, "pixels", 1) > 0:
+            self._seen_at = obs.tick
+        if achieved:
+            return True
+        if obs.holding or obs.tick - self._held_at <= self.after_holding:
+            return False
+        return o is not None and obs.tick - self._seen_at <= self.trust_hidden
+
     def watch(self, obs: Observation, achieved: bool) -> None:
         """A sample of a tick in which another policy ran (off-policy, the robot's own)."""
-        f = self.features(obs)
-        if f is None or (obs.holding and not achieved):
+        o = self._object(obs)
+        if not self.samples_now(obs, o, achieved) or o is None:
             return
-        self.um.observe(f[0], f[1], achieved)
-        if self.um.samples:
-            self.um.train(steps=5)
+        self.um.observe(self.distance(obs, o), obs.tool_speed, achieved)
+        # as many SGD steps as on its own ticks (was 5): the reaches of a goal come as often
+        # from another policy (a grasp caught while practising a push) as from its own
+        self.um.train(steps=10)
 
     def step(self, obs: Observation, achieved: bool, wm: WorldModelError | None) -> StepResult:
         self.steps += 1
         self.last_tick = obs.tick
         o = self._object(obs)
+        reached = achieved
+        if obs.motivation is None and wm is not None and wm.error > 0.5:
+            reached = True
+        sample = self.samples_now(obs, o, reached)
         if o is None:
             self._fix = None
             return StepResult(self._uncover(obs), "search", "running",
                               f"object {self.cls or 'in focus'} not perceived")
         mid, size = self._fixed(obs, o)
         d = float(np.linalg.norm(mid - obs.tool))
-        reached = achieved
-        if obs.motivation is None and wm is not None and wm.error > 0.5:
-            reached = True
-        if reached or not obs.holding:  # holding what it caught: the goal's effect goes on, no sample
+        if sample:
             self.um.observe(d, obs.tool_speed, reached)
         self.um.train(steps=10)
         table = mid[2] - 0.5 * size[2]
@@ -138,7 +177,7 @@ class UtilityLearner:
                               "learn", "running", "closing the fingers for a push")
         cands = self._candidates(obs, mid, size, table, top, d)
         preds = [(float(np.linalg.norm(mid - t)), float(np.linalg.norm(t - obs.tool))) for t in cands]
-        explore = max(0.05, 0.5 / (1 + self.um.reached))
+        explore = self.exploration_rate()
         order = [self.um.choose(preds, explore)]
         order += [int(i) for i in np.argsort(-self.um.value(np.array([p[0] for p in preds]),
                                                             np.array([p[1] for p in preds])))]
@@ -171,6 +210,17 @@ class UtilityLearner:
             return StepResult(act, "learn", "running",
                               f"U={self.last_u:.2f} samples={len(self.um.samples)} reached={self.um.reached}")
         return StepResult(self._uncover(obs), "learn", "running", "no reachable candidate")
+
+    def exploration_rate(self) -> float:
+        """The chance of a random candidate: falls as the goal is reached more often. A model
+        that never saw its goal reached has learned only that nothing reached it (every
+        target 0): its argmax is noise, so until the first reach every candidate is taken at
+        random. Measured (bootstrap seed 4, session 7): a grasp learner with no reach followed
+        such a model (U 0.08 -> 0.01) 5-18 cm from the brick for 150 ticks, never over it,
+        and was dropped. A model loaded from LTM (a skill learned before) is followed."""
+        if self.um.reached == 0 and not self.um.loaded:
+            return 1.0
+        return max(0.05, 0.5 / (1 + self.um.reached))
 
     def _fixed(self, obs: Observation, o) -> tuple[np.ndarray, list[float]]:
         """The object's middle and size; while the arm is over it (it hides part of the blob

@@ -59,6 +59,7 @@ class UtilityModel:
         self.reached = 0
         self.episodes = 0
         self._rng = random.Random(seed)
+        self.loaded = False  # weights from LTM (a skill learned before), not from this run's samples
 
     # --- samples ----------------------------------------------------------------
     @staticmethod
@@ -168,4 +169,5 @@ class UtilityModel:
         if m.weights:
             um.net.load_state_dict(torch.load(io.BytesIO(m.weights), weights_only=True))
         um.curve = list(m.curve)
+        um.loaded = True
         return um

@@ -9,6 +9,7 @@ from motive.messages.ltm import Goal
 from services.policies.executive import ExecutiveConfig
 from services.policies.exploration import pushes_outward
 from services.policies.learner import UtilityLearner
+from services.policies.types import Action
 from tests.policies.kinworld import TABLE_Z, KinWorld, Obj
 
 
@@ -88,3 +89,60 @@ def test_a_learner_that_stands_still_moves_on(kin):
     assert max(stuck[6:]) < 0.03, stuck  # the model alone keeps the arm creeping in place
     moving = _stall(kin, still_ticks=4)
     assert sum(v >= 0.03 for v in moving[6:]) >= 2, moving
+
+
+def _hidden(obs, pixels: int = 0):
+    """The observation with the goal's object only remembered by perception (``pixels`` 0:
+    the arm hides it from the ceiling camera; its last seen position is kept)."""
+    import msgspec
+
+    objs = [msgspec.structs.replace(o, pixels=pixels) for o in obs.percept.objects]
+    obs.percept = msgspec.structs.replace(obs.percept, objects=objs)
+    return obs
+
+
+def test_no_sample_of_a_hidden_object_nor_right_after_letting_go(kin):
+    """A sample's distance is to where the object is seen: one remembered for more than
+    ``trust_hidden`` ticks (hidden by the arm, which may have moved it) is no sample, nor are
+    the ticks right after the gripper let go of what it held (the effect's end); a reach is a
+    sample whatever is seen."""
+    lr = UtilityLearner(kin, "V1", _goal("grasp"), ExecutiveConfig(), seed=1)
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20])])
+    lr.watch(w.observe(), False)
+    assert len(lr.um.trace) == 1
+    for k in range(lr.trust_hidden):  # just hidden: where it was seen a moment ago
+        lr.watch(_hidden(w.advance(Action(arm=w.q.copy()))), False)
+        assert len(lr.um.trace) == 2 + k
+    n = len(lr.um.trace)
+    lr.watch(_hidden(w.advance(Action(arm=w.q.copy()))), False)
+    assert len(lr.um.trace) == n  # hidden longer: no sample
+    lr.watch(_hidden(w.advance(Action(arm=w.q.copy()))), True)
+    assert len(lr.um.trace) == 0 and lr.um.reached == 1  # a reach closes the trace, hidden or not
+    assert [t for _, t in lr.um.samples][-2:] == [0.7, 1.0]
+    lr.watch(w.advance(Action(arm=w.q.copy())), False)  # seen again
+    assert len(lr.um.trace) == 1
+    w.held = w.objects[0]  # holding (the reflex caught it): no sample while held
+    lr.watch(w.advance(Action(arm=w.q.copy())), False)
+    w.held = None
+    for _ in range(lr.after_holding):  # let go: the piece between the open pads, the arm still
+        lr.watch(w.advance(Action(arm=w.q.copy())), False)
+    assert len(lr.um.trace) == 1
+    lr.watch(w.advance(Action(arm=w.q.copy())), False)
+    assert len(lr.um.trace) == 2
+
+
+def test_a_learner_explores_at_random_until_its_first_reach(kin):
+    """Before the first reach every target of the model is 0: its argmax is noise, so every
+    candidate is random; then the rate falls with the reaches. A model loaded from LTM (a
+    skill learned before) is followed from the start."""
+    from services.policies.utility import UtilityModel
+
+    lr = UtilityLearner(kin, "V1", _goal("grasp"), ExecutiveConfig(), seed=1)
+    for _ in range(30):
+        lr.um.observe(0.10, 0.05, False)
+    assert lr.um.samples and lr.exploration_rate() == 1.0
+    lr.um.observe(0.0, 0.0, True)
+    assert lr.exploration_rate() == 0.25
+    loaded = UtilityLearner(kin, "V1", _goal("grasp"), ExecutiveConfig(), seed=1)
+    loaded.um = UtilityModel.from_model(lr.um.to_model())
+    assert loaded.um.reached == 0 and loaded.exploration_rate() == 0.5
