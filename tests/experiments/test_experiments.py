@@ -127,8 +127,8 @@ def test_bootstrap_learns_push_and_grasp_with_fig7_shapes(tmp_path: Path) -> Non
     """Issue 8 "bootstrap learns both skills" and issue 7's Fig. 7 ranking, on utility models
     trained from the robot's own samples in the simulator (the run's LTM), over seeds 1-5:
     at least 4 of them. Measured (docs/experiments.md, bootstrap, session 7): seeds 1-7
-    learn both with the shapes but seed 2, whose push model has no sample at contact; on
-    9c41d99 seeds 1-3 did, 4 and 5 did not (this test failed there)."""
+    learn both with the shapes but seed 2, whose push model has no sample at contact; before
+    4be94a1 seeds 1-3 did (session 6's runs), 4 and 5 did not (9c41d99): 3 of 5."""
     from experiments.bootstrap_report import bootstrap_summary
 
     exp = load_experiment(EXPERIMENTS["bootstrap"])
