@@ -64,6 +64,14 @@ def _sim(events: list[dict[str, Any]], kind: str, start: int = -1, end: int = 10
             and all(e.get("detail", {}).get(k) == v for k, v in match.items())]
 
 
+def _last_observed(ticks: list[dict[str, Any]]) -> dict[str, Any]:
+    """The last tick the simulator's truth came in for: the stack may tick on a few steps
+    while it stops, and the very last record can hold only the motivation's state (its
+    counts 0: a run's summary once read 0 pieces, 0 verified)."""
+    seen = [t for t in ticks if t.get("light") == t.get("light")]  # light is NaN without truth
+    return seen[-1] if seen else {}
+
+
 def _strongest_operational(tick: dict[str, Any], kinds: dict[str, str]) -> str:
     """The operational drive with the highest weighted value at ``tick`` ("" if none is > 0)."""
     ops = {d: v for d, v in tick["drives"].items() if kinds.get(d, "operational") == "operational" and v > 0}
@@ -83,7 +91,7 @@ def operational_summary(data: dict[str, Any]) -> dict[str, Any]:
     ticks = data["ticks"]
     kinds: dict[str, str] = data.get("drive_kinds", {})
     sev = data["sim_events"]
-    last = ticks[-1] if ticks else {}
+    last = _last_observed(ticks)
     verifier = presence_spans(ticks, "verifier")
     collector = presence_spans(ticks, "collector")
     removed = _first(sev, "button_removed")
@@ -198,7 +206,7 @@ def count_summary(data: dict[str, Any]) -> dict[str, Any]:
     """
     ticks = data["ticks"]
     sev = data["sim_events"]
-    last = ticks[-1] if ticks else {}
+    last = _last_observed(ticks)
     lights = [t["light"] for t in ticks if t["light"] == t["light"]]
     dark = sum(1 for x in lights if x < 0.3) / len(lights) if lights else 0.0
     taken = sum(int(e.get("detail", {}).get("pieces", 0)) for e in sev if e["kind"] == "basket_taken")

@@ -119,3 +119,11 @@ def test_a_stored_piece_that_came_apart_during_the_verifier_s_visit_is_not_requi
     # one that came apart after it was shown still had to be shown
     d["sim_events"][-1] = _sev(16, "fell_apart", piece="g1")
     assert not operational_summary(d)["stages"]["verifier_shown_stored_pieces"]["ok"]
+
+
+def test_counts_come_from_the_last_tick_with_the_simulators_truth() -> None:
+    d = _data()
+    d["ticks"][-1]["in_basket"] = 2
+    d["ticks"].append(_tick(60, light=float("nan"), stored=0, in_basket=0))  # the stack stopping
+    assert operational_summary(d)["stored_at_end"] == 1
+    assert count_summary(d)["in_basket"] == 3 + 2
