@@ -23,7 +23,7 @@ from experiments.observer import Observer, Timeline
 from motive import config as cfgmod
 from motive.bus import Bus, BusConfig
 from motive.cli.stack import start_stack, stop_stack, wait_services
-from motive.stack import REPO, StackFile
+from motive.stack import LOCKSTEP_CLOCKS, REPO, StackFile
 from motive.testing import free_port
 
 
@@ -85,14 +85,21 @@ def prepare_stack(
     run_dir: Path,
     seed: int,
     service_sets: dict[str, list[str]],
+    max_ticks: int = 0,
 ) -> StackFile:
-    """The experiment's stack with a free port, a unique namespace and filled placeholders."""
+    """The experiment's stack with a free port, a unique namespace and filled placeholders.
+
+    ``max_ticks``: the lockstep clock stops there (0: it runs until stopped). Then every process
+    ends on the same tick under any load: the models the executive stores at its exit had been
+    trained on 1-6 ticks more or fewer, by how fast the stack stopped (the CI bootstrap test's
+    push shape flipped with the load)."""
     values = {"seed": str(seed), "run_dir": str(run_dir.resolve()), "repo": str(REPO)}
     stack = msgspec.convert(msgspec.to_builtins(exp.stack), StackFile)
     stack.router.listen = f"tcp/127.0.0.1:{free_port()}"
     stack.bus.ns = f"{exp.name.replace('-', '')}{uuid.uuid4().hex[:8]}"
     for entry in stack.services:
-        entry.set = [_fill(s, values) for s in entry.set] + service_sets.get(entry.instance, [])
+        clock = [f"max_ticks={max_ticks}"] if max_ticks and entry.service in LOCKSTEP_CLOCKS else []
+        entry.set = clock + [_fill(s, values) for s in entry.set] + service_sets.get(entry.instance, [])
         entry.config = _fill(entry.config, values)
         entry.restart.respawn = True
     if exp.record:
@@ -120,7 +127,7 @@ def run_experiment(
     if run_dir.exists():
         shutil.rmtree(run_dir)
     (run_dir / "configs").mkdir(parents=True)
-    stack = prepare_stack(exp, run_dir, seed, service_sets)
+    stack = prepare_stack(exp, run_dir, seed, service_sets, max_ticks=steps)
     _save_configs(exp, stack, run_dir, seed, steps)
     t0 = time.monotonic()
     code = start_stack(stack, run_dir)
@@ -154,7 +161,9 @@ def run_experiment(
                     break
             if bar is not None:
                 bar.close()
-            time.sleep(0.5)  # the last tick's state and events
+            if last_tick == steps - 1:  # the budget's end: the simulator publishes one more tick, then stops
+                last_tick = max(last_tick, obs.wait_tick(steps, timeout=10.0))
+            time.sleep(1.0)  # the last tick's state, events, and the executive's learning after its ack
             done = last_tick + 1
             timeline = obs.snapshot()
         if before_stop is not None:

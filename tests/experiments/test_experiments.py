@@ -63,13 +63,16 @@ def test_operational_short_run_assembles_and_restores_the_light(tmp_path: Path) 
     assert (tmp_path / "op" / "configs" / "stack.json").exists()
 
 
-# a lockstep run is the same whatever the load (test_reproducible.py), so this is one fixed
-# trajectory: seed 1 learns the grasp at 105 and reaches the push often enough by 240 (measured on
-# 4b49835). Seed 2, used before, gives at 240 a push model still flat in distance (near - far
-# -0.003); it has both skills by 800 (the slow test below, seeds 1-3)
+# a lockstep run is the same whatever the load (test_reproducible.py), and the simulator stops at
+# the budget, so this is one fixed trajectory to its last tick. Seed 1 with the learner of 4be94a1
+# (session 7) masters the grasp at 80 and the push at 314: at 240 its push model was still
+# slightly wrong in speed (fast - slow at contact -0.001), so the run goes to 330, with no early
+# stop (which would end on a tick that depends on the load). Before, with a stack that ticked on
+# for 1-6 ticks while it stopped, the models stored at the exit varied with the load.
 def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) -> None:
     exp = load_experiment(EXPERIMENTS["bootstrap"])
-    result = run_experiment(exp, tmp_path / "bs", seed=1, progress=False, steps=240)
+    exp.stop_when_retired = []
+    result = run_experiment(exp, tmp_path / "bs", seed=1, progress=False, steps=330)
     assert result.complete
     data = result.timeline.to_data()
     drives = {d for t in data["ticks"] for d in t["drives"]}
@@ -267,3 +270,16 @@ def test_measured_behaviour_classification() -> None:
     assert not case_agrees("c", [none_run])
     assert case_agrees("a", ignore) and not case_agrees("b", ignore) and case_agrees("b", good)
     assert case_agrees("d", dark) and not case_agrees("a", dark)
+
+
+def test_the_simulator_stops_at_the_budget(tmp_path: Path) -> None:
+    """Every process of a run ends on the same tick under any load: the lockstep clock stops
+    at the step budget (the executive's stored models had been trained on a few ticks more or
+    fewer, by how fast the stack stopped)."""
+    from experiments.runner import prepare_stack
+
+    exp = load_experiment(EXPERIMENTS["bootstrap"])
+    stack = prepare_stack(exp, tmp_path / "run", 1, {"sim_baxter": ["max_ticks=7"]}, max_ticks=240)
+    sets = {e.service: e.set for e in stack.services}
+    assert sets["sim_baxter"][0] == "max_ticks=240" and sets["sim_baxter"][-1] == "max_ticks=7"
+    assert not any(s.startswith("max_ticks") for name, ss in sets.items() if name != "sim_baxter" for s in ss)
