@@ -83,7 +83,7 @@ def operational_summary(data: dict[str, Any]) -> dict[str, Any]:
 
     Two stages are behaviours in a situation that a timing can leave out: the interruption for
     light needs the energy need to become the strongest while an operator is there (the light
-    falls every ~48 steps, a visit lasts 35-60), and novelty's turn needs the task drive to be
+    falls every ~48 steps, a visit lasts 20-80), and novelty's turn needs the task drive to be
     left without a reachable goal after the run-out (a helper called for light just then
     brings bricks as well). Such a stage records ``arose``; if the situation never came, it is
     ``ok`` and listed in ``not_arisen``, never counted as shown.
