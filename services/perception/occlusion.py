@@ -224,13 +224,16 @@ class SceneMemory:
     def _seen_there(self, placed: SceneObject, scene: list[SceneObject]) -> bool:
         """A piece of its class seen whole (one piece's size) where ``placed`` was remembered:
         that is it, under another track (the neighbour's view took its track)."""
-        side = self.piece_side
         return any(
             o.cls in (placed.cls, "assembled_piece") and not o.held
-            and bool(np.all((o.size[:2] >= self.whole_frac * side) & (o.size[:2] <= 1.4 * side)))
+            and self._whole(o) and bool(np.all(o.size[:2] <= 1.4 * self.piece_side))
             and float(np.linalg.norm(o.position[:2] - placed.position[:2])) < self.same_piece_xy
             for o in scene
         )
+
+    def _whole(self, o: SceneObject) -> bool:
+        """Seen whole: no side narrower than ``whole_frac`` of a piece's (else a part of it)."""
+        return bool(np.all(o.size[:2] >= self.whole_frac * self.piece_side))
 
     def _remember_whole(self, objs: list[SceneObject], seen: set[int]) -> None:
         """Where each piece was last seen whole: a view of a part of it (narrower than
@@ -241,8 +244,7 @@ class SceneMemory:
         for o in objs:
             if o.cls not in PIECES or o.held:
                 continue
-            whole = bool(np.all(o.size[:2] >= self.whole_frac * self.piece_side))
-            if o.track_id in seen and whole:
+            if o.track_id in seen and self._whole(o):
                 full[o.track_id] = o.position.copy()
             elif o.track_id in self.full:
                 full[o.track_id] = self.full[o.track_id]

@@ -140,14 +140,9 @@ def knocks_over(obs: Observation, target: np.ndarray, contact: float = 0.08, cle
     return False
 
 
-def over_results(obs: Observation, target: np.ndarray, clear: float = 0.03, margin: float = 0.05,
-                 samples: int = 8) -> bool:
-    """The straight tool path to ``target`` passes over a ``KEEP_OUT`` area that holds objects
-    (its footprint grown by ``margin``: the hand is wider than the fingers) lower than
-    ``clear`` above the highest of them (the basket's rim counts). Exploration leaves the
-    task's results alone: its low moves over the storage area pushed and tipped stored
-    pieces, which gave the robot loose bricks after the run-out (Fig. 10 seed 11, session 7).
-    From a tool already low there (a skill left it so) a move up and out is allowed."""
+def results_tops(obs: Observation) -> list[tuple[PerceivedObject, float]]:
+    """Each ``KEEP_OUT`` area that holds objects, with the height of the highest of them (the
+    basket's rim counts): what :func:`over_results` keeps clear of, once per tick."""
     objs = obs.objects()
     tops: list[tuple[PerceivedObject, float]] = []
     for a in objs:
@@ -159,6 +154,20 @@ def over_results(obs: Observation, target: np.ndarray, clear: float = 0.03, marg
             inside.append(float(a.position[2]))
         if inside:
             tops.append((a, max(inside)))
+    return tops
+
+
+def over_results(obs: Observation, target: np.ndarray, clear: float = 0.03, margin: float = 0.05,
+                 samples: int = 8, tops: list[tuple[PerceivedObject, float]] | None = None) -> bool:
+    """The straight tool path to ``target`` passes over a ``KEEP_OUT`` area that holds objects
+    (its footprint grown by ``margin``: the hand is wider than the fingers) lower than
+    ``clear`` above the highest of them (``tops``: :func:`results_tops`, computed if not
+    given). Exploration leaves the task's results alone: its low moves over the storage area
+    pushed and tipped stored pieces, which gave the robot loose bricks after the run-out
+    (Fig. 10 seed 11, session 7). From a tool already low there (a skill left it so) a move up
+    and out is allowed."""
+    if tops is None:
+        tops = results_tops(obs)
     if not tops:
         return False
 
@@ -302,8 +311,9 @@ class Explorer:
         preds = [self.predict(obs, t) for t in cands]
         nov, source = self.score(obs, preds)
         centre = self.cfg.centre()
+        tops = results_tops(obs)
         order = [k for k in np.argsort(-nov) if not pushes_outward(obs, cands[int(k)], centre)
-                 and not knocks_over(obs, cands[int(k)]) and not over_results(obs, cands[int(k)])]
+                 and not knocks_over(obs, cands[int(k)]) and not over_results(obs, cands[int(k)], tops=tops)]
         swung, tz = False, self.table_z(obs)
         for k in order[: self.cfg.max_ik]:  # bounded: a failing IK costs tens of ms
             t = cands[int(k)]

@@ -102,12 +102,6 @@ class UtilityLearner:
             return o
         return None
 
-    def features(self, obs: Observation) -> tuple[float, float] | None:
-        o = self._object(obs)
-        if o is None:
-            return None
-        return self.distance(obs, o), obs.tool_speed
-
     @staticmethod
     def distance(obs: Observation, o) -> float:
         """From the tool tip (our own FK) to the object's middle (its perceived top centre,
