@@ -53,6 +53,14 @@ class UtilityLearner:
         self.goal_id = goal_id
         target = dict(getattr(goal, "target", {}) or {})
         self.cls = str(target.get("object", ""))
+        # the object whose effect made the goal, or the one in focus; if the goal's predicate
+        # names no object (a push: "an object moved") and that one is not perceived for
+        # `lost_ticks` ticks, the one in focus then takes its place. Measured (bootstrap seed 3,
+        # session 8): a brick swept under the arm's ready pose was not perceived for the push
+        # goal's last 50-106 ticks, while its learner waited for it at the ready pose
+        self.class_given = bool(self.cls) and self.cls in str(getattr(goal, "predicate", ""))
+        self.lost_ticks = 10
+        self._perceived_at = -10**9
         # the kind of effect (from the motivation's effect detector): a push is made with the
         # fingers closed; for anything else the fingers stay open and the reflex closes them
         self.effect = str(target.get("effect", ""))
@@ -91,14 +99,23 @@ class UtilityLearner:
         # push was not mastered in 800; with no limit, seeds 3 and 5 did not learn both
         self.trust_hidden = 0
         self._seen_at = -10**9  # the last tick the goal's object was seen (pixels > 0)
+        # fingers close for a push only this far (m) from the object's footprint or over its top
+        self.clear_side = 0.03
+        self.clear_above = 0.03
 
     def _object(self, obs: Observation):
+        if self.cls and not self.class_given and obs.tick - self._perceived_at > self.lost_ticks:
+            self.cls = ""  # lost: the object in focus now
         if self.cls:
-            return obs.nearest(self.cls)  # never another class: that is not this goal's object
+            o = obs.nearest(self.cls)  # never another class: that is not this goal's object
+            if o is not None:
+                self._perceived_at = obs.tick
+            return o
         if obs.percept is not None and obs.percept.focus >= 0:
             o = obs.track(obs.percept.focus)
-            if o is not None and not self.cls:
+            if o is not None:
                 self.cls = o.cls
+                self._perceived_at = obs.tick
             return o
         return None
 
@@ -166,7 +183,17 @@ class UtilityLearner:
         if (self.effect == "push" and not obs.holding and not obs.between_pads and obs.gripper is not None
                 and obs.gripper.opening > 0.1):
             # a push is made with closed fingers: wait until they are (closing fingers that
-            # meet the object grasp it)
+            # meet the object grasp it), clear of the object: over it they catch it.
+            # Measured (bootstrap seed 3, session 8): fingers closed 2.5 cm over a brick's middle
+            # caught it, the reflex put it down, and so on, 50 times in 100 ticks
+            if self._around(obs, mid, size, top):
+                lift = obs.tool.copy()
+                lift[2] = top + self.clear_above + 0.01
+                try:
+                    act = self.mover.move(obs, lift, gripper=None, speed=0.5, fine=True)
+                    return StepResult(act, "learn", "running", "lifting clear of the object to close the fingers")
+                except IKError:
+                    pass
             return StepResult(Action(arm=obs.q.copy(), speed=0.5, gripper="close", tool_target=obs.tool.copy()),
                               "learn", "running", "closing the fingers for a push")
         cands = self._candidates(obs, mid, size, table, top, d)
@@ -204,6 +231,13 @@ class UtilityLearner:
             return StepResult(act, "learn", "running",
                               f"U={self.last_u:.2f} samples={len(self.um.samples)} reached={self.um.reached}")
         return StepResult(self._uncover(obs), "learn", "running", "no reachable candidate")
+
+    def _around(self, obs: Observation, mid: np.ndarray, size: list[float], top: float) -> bool:
+        """Is the tool where closing fingers would catch the object: within its footprint and
+        ``clear_side`` around it, lower than ``clear_above`` over its top?"""
+        reach = 0.5 * max(size[0], size[1]) + self.clear_side
+        return (float(np.linalg.norm(obs.tool[:2] - mid[:2])) < reach
+                and float(obs.tool[2]) < top + self.clear_above)
 
     def exploration_rate(self) -> float:
         """The chance of a random candidate: falls as the goal is reached more often. A model

@@ -146,3 +146,55 @@ def test_a_learner_explores_at_random_until_its_first_reach(kin):
     loaded = UtilityLearner(kin, "V1", _goal("grasp"), ExecutiveConfig(), seed=1)
     loaded.um = UtilityModel.from_model(lr.um.to_model())
     assert loaded.um.reached == 0 and loaded.exploration_rate() == 0.5
+
+
+def test_a_push_learner_lifts_clear_of_the_object_before_closing_its_fingers(kin):
+    """Fingers that close over an object's footprint catch it (measured: bootstrap seed 3, a
+    brick caught and put down 50 times in 100 ticks). With open fingers over the brick, the
+    push learner first lifts above its top, then closes them there."""
+    lr = UtilityLearner(kin, "V1", _goal("push"), ExecutiveConfig(), seed=1)
+    brick = Obj("green_brick", [0.70, -0.20])
+    w = KinWorld(kin, [brick])
+    # the tool 4 cm beside the brick's middle, 1 cm below its top (not between the pads)
+    w.q = kin.ik((0.70, -0.16, brick.top - 0.01), seed=w.q).q
+    w.tool = kin.fk(w.q)[0]
+    w.prev_tool = w.tool.copy()
+    obs = w.observe()
+    assert obs.gripper_open and not obs.between_pads
+    res = lr.step(obs, False, None)
+    assert res.reason.startswith("lifting clear") and res.action.gripper is None
+    assert res.action.tool_target[2] >= brick.top + lr.clear_above - 1e-9
+    for _ in range(10):
+        obs = w.advance(res.action)
+        if obs.tool[2] >= brick.top + lr.clear_above:
+            break
+        res = lr.step(obs, False, None)
+    res = lr.step(obs, False, None)
+    assert res.reason == "closing the fingers for a push" and res.action.gripper == "close"
+    w.advance(res.action)
+    assert w.held is None  # nothing caught
+
+
+def test_a_goal_naming_no_object_takes_another_when_its_object_is_lost(kin):
+    """A push goal ("an object moved") starts with the object whose move made it; one not
+    perceived for ``lost_ticks`` ticks (measured: a brick swept under the arm's ready pose,
+    unseen for the goal's last 50-106 ticks) gives way to the one in focus then. A goal whose
+    predicate names its object (a grasp of the green brick) keeps it."""
+    goal = Goal(id="V1", name="virtual_push_V1", predicate="objects_moved > 0.02", origin="virtual",
+                target={"object": "green_brick", "effect": "push"})
+    lr = UtilityLearner(kin, "V1", goal, ExecutiveConfig(), seed=1)
+    grasp = Goal(id="V2", name="virtual_grasp_V2", predicate="(delta(holding) > 0.5) and (near_class == 'green_brick')",
+                 origin="virtual", target={"object": "green_brick", "effect": "grasp"})
+    named = UtilityLearner(kin, "V2", grasp, ExecutiveConfig(), seed=1)
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20]), Obj("box", [0.60, -0.05])])
+    obs = w.observe()
+    assert lr._object(obs).cls == "green_brick" and named._object(obs).cls == "green_brick"
+    lost = w.objects.pop(0)
+    for _ in range(lr.lost_ticks):
+        obs = w.advance(Action(arm=w.q.copy()))
+        assert lr._object(obs) is None and named._object(obs) is None
+    obs = w.advance(Action(arm=w.q.copy()))
+    assert lr._object(obs).cls == "box" and lr.cls == "box"
+    assert named._object(obs) is None
+    w.objects.insert(0, lost)
+
