@@ -1,6 +1,17 @@
 """Physical grasping: a fixed constraint between the gripper and an object, made ONLY
-when the gripper is closing, both fingers touch the same piece and that piece is
-graspable by size; released when the gripper opens.
+when the gripper is closing, both fingers touch the same piece, that piece is graspable by
+size, it lies between the fingers (the finger tips reach at least ``TIPS_DOWN`` below its
+top along the approach axis) and the fingers closed onto it (not forced apart by it: the
+opening at most ``SPREAD`` above its lowest since the closing began); released when the
+gripper opens.
+
+Closed fingers driven down onto a piece touch it with both tips, or spread around it as it
+wedges between them: no grasp. Measured (bootstrap seeds 4 and 7, session 8): all 5 reaches
+of a grasp goal were the push learner's closed fingers brought down onto the green brick,
+which spread them to an opening of 0.04-0.3.
+In tests/sim_baxter/test_motion.py a grasp from above holds the green brick's (4 cm) centre
+0.133 m along the approach axis (the tips end at 0.136); closed tips pressed onto its top
+touched it with its centre at 0.158 (its top 1.5 mm past the tips).
 
 The finger tips' gap is 0.026 m closed and 0.058 m open (robot.FINGER_CLOSED): an object
 narrower than 0.026 m is never touched by both fingers and slips; one wider than 0.056 m
@@ -10,14 +21,18 @@ is not graspable.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
+import numpy as np
 import pybullet as p
 
-from services.sim_baxter.robot import Robot
+from services.sim_baxter.robot import PAD_END, Robot
 from services.sim_baxter.world import World
 
 MIN_WIDTH = 0.028  # m: narrowest object that can be grasped (closed tip gap 0.026 m)
 MAX_WIDTH = 0.056  # m: widest (open tip gap 0.058 m)
+TIPS_DOWN = 0.006  # m: how far below a grasped piece's top the finger tips reach at least
+SPREAD = 0.02  # opening (0-1) the fingers may be pushed back while closing onto a piece
 
 
 @dataclass
@@ -30,6 +45,7 @@ class Grasper:
     def __init__(self, world: World, robot: Robot) -> None:
         self.world, self.robot = world, robot
         self.held: dict[str, Grasp] = {}
+        self._closed_to: dict[str, float] = {}  # side -> the lowest opening of this closing
 
     def _touching(self, side: str) -> tuple[set[int], set[int]]:
         """Bodies touched by the left and by the right finger (incl. tips) of ``side``."""
@@ -52,9 +68,14 @@ class Grasper:
         so fingers touching two bricks of one assembled piece still grasp it."""
         g = self.held.get(side)
         if not closing:
+            self._closed_to.pop(side, None)
             if g is not None:
                 self.release(side)
             return None
+        opening = self.robot.opening(side)
+        lowest = self._closed_to[side] = min(opening, self._closed_to.get(side, opening))
+        if g is None and opening > lowest + SPREAD:
+            return None  # forced apart by what is between them, not closed onto it
         if g is not None:
             if g.name not in self.world.objects:  # removed (e.g. collected with the basket)
                 self.release(side)
@@ -69,11 +90,24 @@ class Grasper:
             if obj is None or not obj.graspable:
                 continue
             width = min(obj.size[0], obj.size[1])
-            if not MIN_WIDTH <= width <= MAX_WIDTH:
+            if not MIN_WIDTH <= width <= MAX_WIDTH or not self._between_fingers(side, obj):
                 continue
+            import numpy as np
+            base, ax, cl = self.robot.gripper_axis(side)
+            opos, _ = p.getBasePositionAndOrientation(obj.body, physicsClientId=self.robot.cid)
+            with open('/tmp/s8/grasp_dbg.txt', 'a') as f:
+                f.write(f"attach {obj.name} along {float(np.dot(np.array(opos) - base, ax)):.4f} across {float(np.dot(np.array(opos) - base, cl)):.4f} opening {self.robot.opening(side):.3f}\n")
             self._attach(side, obj.name, obj.body)
             return obj.name
         return None
+
+    def _between_fingers(self, side: str, obj: Any) -> bool:
+        """Do the finger tips reach ``TIPS_DOWN`` or more below the piece's top (its centre
+        less half its height along the approach axis)?"""
+        base, approach, _ = self.robot.gripper_axis(side)
+        pos, _ = p.getBasePositionAndOrientation(obj.body, physicsClientId=self.robot.cid)
+        top = float(np.dot(np.asarray(pos) - base, approach)) - 0.5 * float(obj.size[2])
+        return top <= PAD_END - TIPS_DOWN
 
     def _attach(self, side: str, name: str, body: int) -> None:
         r = self.robot

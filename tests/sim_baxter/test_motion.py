@@ -108,3 +108,26 @@ def test_grasp_green_holds_and_carries_small_slips(stack) -> None:
         assert "right" not in drv.truth.get().holding
         assert "grasped" in drv.kinds()
     assert stack.stop("sim_baxter") == 0
+
+
+def test_closed_fingers_pressed_onto_a_brick_do_not_grasp_it(stack) -> None:
+    """Closed fingers brought down onto the green brick touch its top with both tips, then
+    spread around it (the push learner's moves did, and each was taken for a grasp), but hold
+    nothing (a grasp with open fingers: test_grasp_green_holds_and_carries_small_slips)."""
+    start_sim(stack, "ack_from=[test]", "cameras=false")
+    ik = IK()
+    with stack.bus("test") as bus:
+        drv = Driver(bus)
+        drv.first()
+        drv.step()
+        start = drv.obj("green_block")
+        drv.gripper("close")
+        move_to(drv, ik, start + [0, 0, 0.15], ticks=3)
+        # down onto its top (0.02 above its middle), then on down to its middle: the tips on
+        # it, then the fingers spread around it
+        for dz in (0.04, 0.02, 0.01, 0.0, -0.01):
+            move_to(drv, ik, start + [0, 0, dz], ticks=1)
+            assert not drv.grip["right"].get().holding, dz
+        assert "right" not in drv.truth.get().holding
+        assert "grasped" not in drv.kinds()
+    assert stack.stop("sim_baxter") == 0
