@@ -1,14 +1,18 @@
 """Physical grasping: a fixed constraint between the gripper and an object, made ONLY
-when the gripper is closing, both fingers touch the same piece, that piece is graspable by
+when the gripper is closing, both fingers touch the same piece from its sides (contact
+normals along the line between the fingers: ``PINCH_COS``), that piece is graspable by
 size, it lies between the fingers (the finger tips reach at least ``TIPS_DOWN`` below its
 top along the approach axis) and the fingers closed onto it (not forced apart by it: the
 opening at most ``SPREAD`` above its lowest since the closing began); released when the
 gripper opens.
 
 Closed fingers driven down onto a piece touch it with both tips, or spread around it as it
-wedges between them: no grasp. Measured (bootstrap seeds 4 and 7, session 8): all 5 reaches
+wedges between them; closed fingers pushing a piece face-on touch it with both fingers from
+one side: no grasp. Measured (bootstrap seeds 4 and 7, session 8): all 5 reaches
 of a grasp goal were the push learner's closed fingers brought down onto the green brick,
-which spread them to an opening of 0.04-0.3.
+which spread them to an opening of 0.04-0.3. Over bootstrap seeds 1-10, 58 of 122 grasps
+were made by fingers closed the tick before; with the tips and spread rules alone 14 of 76
+were left, face-on pushes (session 8).
 In tests/sim_baxter/test_motion.py a grasp from above holds the green brick's (4 cm) centre
 0.133 m along the approach axis (the tips end at 0.136); closed tips pressed onto its top
 touched it with its centre at 0.158 (its top 1.5 mm past the tips).
@@ -32,6 +36,9 @@ from services.sim_baxter.world import World
 MIN_WIDTH = 0.028  # m: narrowest object that can be grasped (closed tip gap 0.026 m)
 MAX_WIDTH = 0.056  # m: widest (open tip gap 0.058 m)
 TIPS_DOWN = 0.006  # m: how far below a grasped piece's top the finger tips reach at least
+# a finger's contact pinches when its normal is within 45 deg of the line between the fingers
+# (about the pads' friction cone)
+PINCH_COS = 0.7
 SPREAD = 0.02  # opening (0-1) the fingers may be pushed back while closing onto a piece
 
 
@@ -48,13 +55,20 @@ class Grasper:
         self._closed_to: dict[str, float] = {}  # side -> the lowest opening of this closing
 
     def _touching(self, side: str) -> tuple[set[int], set[int]]:
-        """Bodies touched by the left and by the right finger (incl. tips) of ``side``."""
+        """Bodies pinched by the left and by the right finger (incl. tips) of ``side``: touched
+        with a contact normal along the line between the fingers (``PINCH_COS``)."""
         r = self.robot
         lj, rj = (r.joints[n].index for n in r.fingers[side])
         prefix = r.fingers[side][0][:2]
         ltip, rtip = r.link[f"{prefix}gripper_l_finger_tip"], r.link[f"{prefix}gripper_r_finger_tip"]
+        lpos = p.getLinkState(r.body, ltip, physicsClientId=r.cid)[0]
+        rpos = p.getLinkState(r.body, rtip, physicsClientId=r.cid)[0]
+        across = np.subtract(rpos, lpos)
+        across = across / max(1e-9, float(np.linalg.norm(across)))
         left, right = set(), set()
         for cp in p.getContactPoints(bodyA=r.body, physicsClientId=r.cid):
+            if abs(float(np.dot(cp[7], across))) < PINCH_COS:
+                continue  # from above (tips on its top) or face-on (a push), not a pinch
             if cp[3] in (lj, ltip):
                 left.add(cp[2])
             elif cp[3] in (rj, rtip):

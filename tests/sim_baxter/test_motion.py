@@ -131,3 +131,24 @@ def test_closed_fingers_pressed_onto_a_brick_do_not_grasp_it(stack) -> None:
         assert "right" not in drv.truth.get().holding
         assert "grasped" not in drv.kinds()
     assert stack.stop("sim_baxter") == 0
+
+
+def test_closed_fingers_pushing_a_brick_face_on_do_not_grasp_it(stack) -> None:
+    """Closed fingers pushing the green brick face-on (across the line between the fingers)
+    touch it with both fingers from one side: a push, not a grasp (it was taken for one)."""
+    start_sim(stack, "ack_from=[test]", "cameras=false")
+    ik = IK()
+    with stack.bus("test") as bus:
+        drv = Driver(bus)
+        drv.first()
+        drv.step()
+        start = drv.obj("green_block")
+        drv.gripper("close")
+        move_to(drv, ik, start + [0.07, 0, 0.10], ticks=3)
+        move_to(drv, ik, start + [0.07, 0, 0.005], ticks=2, waypoints=2)  # beside it, low
+        for dx in (0.04, 0.02, 0.0, -0.02):  # push it 4-5 cm along -x
+            move_to(drv, ik, start + [dx, 0, 0.005], ticks=1)
+            assert not drv.grip["right"].get().holding, dx
+        assert start[0] - drv.obj("green_block")[0] > 0.02  # pushed
+        assert "grasped" not in drv.kinds()
+    assert stack.stop("sim_baxter") == 0
