@@ -3,6 +3,9 @@ object (multi-process, lockstep driven by the test)."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import numpy as np
 import pytest
 
@@ -82,12 +85,7 @@ def _pick(drv: Driver, ik: IK, name: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_grasp_green_holds_and_carries_small_slips(stack) -> None:
-    start_sim(stack, "ack_from=[test]", "cameras=false")
-    ik = IK()
-    with stack.bus("test") as bus:
-        drv = Driver(bus)
-        drv.first()
-        drv.step()
+    with _driven_sim(stack) as (drv, ik):
         start, lifted = _pick(drv, ik, "green_block")
         g = drv.grip["right"].get()
         assert g.holding and g.force > 1.0, g
@@ -107,48 +105,52 @@ def test_grasp_green_holds_and_carries_small_slips(stack) -> None:
         assert lifted[2] - start[2] < 0.02, (start, lifted)
         assert "right" not in drv.truth.get().holding
         assert "grasped" in drv.kinds()
+
+
+@contextmanager
+def _driven_sim(stack) -> Iterator[tuple[Driver, IK]]:  # noqa: ANN001
+    """A lockstep sim driven by the test, past its first tick; yields the driver and the IK."""
+    start_sim(stack, "ack_from=[test]", "cameras=false")
+    with stack.bus("test") as bus:
+        drv = Driver(bus)
+        drv.first()
+        drv.step()
+        yield drv, IK()
     assert stack.stop("sim_baxter") == 0
+
+
+@contextmanager
+def _closed_fingers(stack) -> Iterator[tuple[Driver, IK, np.ndarray]]:  # noqa: ANN001
+    """The gripper commanded closed; yields the driver, the IK and the green brick's position.
+    Nothing may be grasped."""
+    with _driven_sim(stack) as (drv, ik):
+        start = drv.obj("green_block")
+        drv.gripper("close")
+        yield drv, ik, start
+        assert "right" not in drv.truth.get().holding
+        assert "grasped" not in drv.kinds()
 
 
 def test_closed_fingers_pressed_onto_a_brick_do_not_grasp_it(stack) -> None:
     """Closed fingers brought down onto the green brick touch its top with both tips, then
     spread around it (the push learner's moves did, and each was taken for a grasp), but hold
     nothing (a grasp with open fingers: test_grasp_green_holds_and_carries_small_slips)."""
-    start_sim(stack, "ack_from=[test]", "cameras=false")
-    ik = IK()
-    with stack.bus("test") as bus:
-        drv = Driver(bus)
-        drv.first()
-        drv.step()
-        start = drv.obj("green_block")
-        drv.gripper("close")
+    with _closed_fingers(stack) as (drv, ik, start):
         move_to(drv, ik, start + [0, 0, 0.15], ticks=3)
         # down onto its top (0.02 above its middle), then on down to its middle: the tips on
         # it, then the fingers spread around it
         for dz in (0.04, 0.02, 0.01, 0.0, -0.01):
             move_to(drv, ik, start + [0, 0, dz], ticks=1)
             assert not drv.grip["right"].get().holding, dz
-        assert "right" not in drv.truth.get().holding
-        assert "grasped" not in drv.kinds()
-    assert stack.stop("sim_baxter") == 0
 
 
 def test_closed_fingers_pushing_a_brick_face_on_do_not_grasp_it(stack) -> None:
     """Closed fingers pushing the green brick face-on (across the line between the fingers)
     touch it with both fingers from one side: a push, not a grasp (it was taken for one)."""
-    start_sim(stack, "ack_from=[test]", "cameras=false")
-    ik = IK()
-    with stack.bus("test") as bus:
-        drv = Driver(bus)
-        drv.first()
-        drv.step()
-        start = drv.obj("green_block")
-        drv.gripper("close")
+    with _closed_fingers(stack) as (drv, ik, start):
         move_to(drv, ik, start + [0.07, 0, 0.10], ticks=3)
         move_to(drv, ik, start + [0.07, 0, 0.005], ticks=2, waypoints=2)  # beside it, low
         for dx in (0.04, 0.02, 0.0, -0.02):  # push it 4-5 cm along -x
             move_to(drv, ik, start + [dx, 0, 0.005], ticks=1)
             assert not drv.grip["right"].get().holding, dx
         assert start[0] - drv.obj("green_block")[0] > 0.02  # pushed
-        assert "grasped" not in drv.kinds()
-    assert stack.stop("sim_baxter") == 0
