@@ -85,7 +85,11 @@ goals:
     target: {object: brick}
     contexts:
       - {expr: "brick_to_assemble > 0.5 or holding > 0.5 or assembled > 0.5", reason: "no brick on the table and the gripper is empty"}
-      - {expr: "gripper_free > 0.5 and brick_to_assemble > 0.5", reason: "the gripper is not free or no brick for the next step is on the table"}
+      # two conditions, not one: the robot's own body state (a free gripper) apart from the
+      # world's (a brick on the table), so the sub-goal rule can tell a refill that came while
+      # the robot held a piece from the put-down that completed the unlocking (learning.py)
+      - {expr: "gripper_free > 0.5", reason: "the gripper is not free"}
+      - {expr: "brick_to_assemble > 0.5", reason: "no brick for the next step is on the table"}
   - id: G9
     name: piece_in_assembly_area
     # choice: reached by each brick put there: the green one (it appears in the area), then the

@@ -22,6 +22,12 @@ once, so it counts from the next step, and written to LTM, so it survives a rest
    gripper). A is only a goal whose context held as it was reached (one the robot could have
    pursued then): the switch's G4, "the light jumped", reached by the helper's hand after the
    button's removal, is no means of the robot's.
+   When the unlocking itself is the robot's doing (a self change, or its pursuit), one of B's
+   context conditions that reads none of ``self_vars`` may still have come to hold earlier in
+   B's blocked period, with no goal of B's chain reached just before (``self_window``): then A
+   is the most recent goal reached within ``subgoal_window`` steps before that condition rose
+   (and while B was blocked). The helper's refill (bricks on the table) came while the robot held a piece, and
+   B (G8) became available only when the robot put it down (Fig. 10 seeds 7 and 9, session 8).
 2. Goals for a drive. When a drive of a kind in ``goal_drive_kinds`` is reduced while the
    robot was not pursuing a goal of that drive and no goal of that drive was reached in the
    last ``explain_window`` steps, the change of the percept that came with the reduction
@@ -108,6 +114,9 @@ class Learner:
         self._blocked = np.zeros(0, dtype=np.int64)  # consecutive steps with the context false
         self.last_self_change = -(10**9)  # tick of the last change of the robot's body state
         self.trials: list[tuple[int, str, str]] = []  # (tick A reached, B, A) of learned edges B -> A
+        # (goal, context position) -> (value at the last step, tick it last came to hold and
+        # whether the robot's progress on that goal's chain explains it)
+        self._conds: dict[tuple[str, int], tuple[bool, int, bool]] = {}
 
     def adopt(self, goals: list[Goal]) -> None:
         p = self.cfg.id_prefix
@@ -117,6 +126,7 @@ class Learner:
 
     def reset(self) -> None:
         self.trials = []
+        self._conds = {}
         self.recent.clear()
         self.last_self_change = -(10**9)
         self._ids = None
@@ -187,8 +197,12 @@ class Learner:
             self.last_self_change = tick
         if self.cfg.subgoals and self.cfg.extinction_window > 0:
             out += self._extinction(tick, graph, view, achieved_rising)
-        if self.cfg.subgoals and tick - self.last_self_change > self.cfg.self_window:
-            out += self._subgoals(tick, graph, view, selected_before, blocked)
+        if self.cfg.subgoals:
+            self._note_rises(tick, graph, view)
+            if tick - self.last_self_change > self.cfg.self_window:
+                out += self._subgoals(tick, graph, view, selected_before, blocked)
+            else:
+                out += self._subgoals(tick, graph, view, selected_before, blocked, earlier_only=True)
         if self.cfg.goals and prev is not None:
             out += self._goals(tick, graph, reduced, selected_before, env, prev)
         return out
@@ -231,11 +245,65 @@ class Learner:
         self.trials = keep
         return out
 
+    def _note_rises(self, tick: int, graph: DriveGoalGraph, view: StepView) -> None:
+        """Record, for each goal's context conditions that read none of ``self_vars``, the tick
+        each came to hold and whether the robot's progress explains it: a goal of that goal's
+        chain reached in the last ``self_window`` steps (a brick put in the assembly area, G9,
+        makes the next brick the one to assemble)."""
+        values = view._values
+        self_vars = set(self.cfg.self_vars)
+        progress = {g for t, g in self.recent if t >= tick - self.cfg.self_window}
+        for gid, gi in view.index.items():
+            for k, (ci, _) in enumerate(graph.ctx_i[gi]):
+                if graph.table.exprs[ci].names & self_vars:
+                    continue
+                now = bool(values[ci])
+                old = self._conds.get((gid, k))
+                if old is None:
+                    self._conds[(gid, k)] = (now, -(10**9), False)
+                elif now and not old[0]:
+                    explained = any(g == gid or graph.linked(g, gid) for g in progress)
+                    self._conds[(gid, k)] = (True, tick, explained)
+                elif now != old[0]:
+                    self._conds[(gid, k)] = (now, old[1], old[2])
+
+    def _earlier_rise(self, tick: int, b: str, blocked: int, graph: DriveGoalGraph) -> tuple[int, str] | None:
+        """(tick, A) for an unlocking of ``b`` that the robot completed itself: a condition of
+        ``b``'s context that reads no body state came to hold earlier in its blocked period,
+        unexplained by the robot's progress on ``b``'s chain, within ``subgoal_window`` steps
+        after A."""
+        w = self.cfg.subgoal_window
+        best: tuple[int, str] | None = None
+        gi = graph.index.get(b)
+        if gi is None:
+            return None
+        for k in range(len(graph.ctx_i[gi])):
+            st = self._conds.get((b, k))
+            if st is None or not st[0] or st[2] or not (tick - blocked < st[1] < tick):
+                continue
+            rise = st[1]
+            before = [(t, g) for t, g in self.recent if rise - w <= t <= rise and t >= tick - blocked and g != b]
+            if not before:
+                continue
+            t_a = max(t for t, _ in before)
+            a = sorted(g for t, g in before if t == t_a)[0]
+            explained = a not in graph.goals or b in graph.descendants(a) | graph.ancestors(a)
+            if not explained and (best is None or t_a > best[0]):
+                best = (t_a, a)
+        return best
+
     def _subgoals(
         self, tick: int, graph: DriveGoalGraph, view: StepView, selected_before: str,
-        blocked: np.ndarray,
+        blocked: np.ndarray, earlier_only: bool = False,
     ) -> list[Learned]:
         out: list[Learned] = []
+        if earlier_only:
+            unlocked = [view.ids[i] for i in view.unlocked() if blocked[i] >= self.cfg.min_blocked]
+            for b in graph.deepest(unlocked) if unlocked else []:
+                found = self._earlier_rise(tick, b, int(blocked[view.index[b]]), graph)
+                if found is not None:
+                    out.append(self._edge(b, found[1], found[0], tick, "subgoal_earlier"))
+            return out
         recent = [(t, g) for t, g in self.recent if t >= tick - self.cfg.subgoal_window]
         if not recent:
             return out
@@ -253,7 +321,12 @@ class Learner:
         around = {a: graph.descendants(a) | graph.ancestors(a) for a in cands_a}
         for b in unlocked:
             if selected_before and selected_before in graph.goals and graph.linked(selected_before, b):
-                continue  # the robot was working on b's own chain: that explains it
+                # the robot was working on b's own chain: that explains it, unless a condition
+                # of b came to hold earlier without it
+                found = self._earlier_rise(tick, b, int(blocked[view.index[b]]), graph)
+                if found is not None:
+                    out.append(self._edge(b, found[1], found[0], tick, "subgoal_earlier"))
+                continue
             if t_a < tick - int(blocked[view.index[b]]):
                 continue  # A was reached before B got blocked: no evidence
             cands = sorted(g for t, g in recent if t == t_a and g != b)
@@ -262,18 +335,16 @@ class Learner:
             a = cands[0]
             if a not in graph.goals or b in around.get(a, ()):
                 continue  # explained by the graph as it is
-            edge = Edge(src=b, dst=a, src_kind="goal", origin="learned", evidence=1)
-            out.append(
-                Learned(
-                    "edge_learned",
-                    edge,
-                    detail={
-                        "src": b, "dst": a, "rule": "subgoal",
-                        "why": f"{a} reached at tick {t_a} made {b} available at tick {tick}",
-                    },
-                )
-            )
+            out.append(self._edge(b, a, t_a, tick, "subgoal"))
         return out
+
+    @staticmethod
+    def _edge(b: str, a: str, t_a: int, tick: int, rule: str) -> Learned:
+        why = f"{a} reached at tick {t_a} made {b} available at tick {tick}"
+        if rule == "subgoal_earlier":
+            why += " (a condition of its context came to hold after it; the robot completed the rest)"
+        edge = Edge(src=b, dst=a, src_kind="goal", origin="learned", evidence=1)
+        return Learned("edge_learned", edge, detail={"src": b, "dst": a, "rule": rule, "why": why})
 
     def _goals(
         self,

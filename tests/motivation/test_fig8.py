@@ -149,6 +149,32 @@ def test_a_goal_reached_while_its_context_ruled_it_out_is_not_what_brought_the_b
     assert learned == [("G8", "G3")], learned
 
 
+def test_a_refill_that_came_while_the_robot_held_a_piece_teaches_g3_for_g8():
+    """Fig. 10 seeds 7 and 9 (session 8): the helper, asked for at the run-out, brought bricks
+    while the robot held a piece; G8 became available only when the robot put the piece down
+    (its own doing, which teaches nothing by itself). The bricks' condition came to hold right
+    after G3, while G8 was blocked, with no progress on G8's chain: G8 -> G3 is learned then.
+    Not when the condition came with such progress (a brick put in the assembly area, G9)."""
+    def run(progress: bool) -> list[tuple[str, str, str]]:
+        r = Runner(motivation())
+        r.steps(3)
+        held = {"holding": 1.0, "gripper_free": 0.0, "piece_in_gripper": 1.0}
+        # the bricks run out while the robot holds one, in the dark: it asks for help (G3)
+        r.steps(3, bricks_on_table=0.0, brick_to_assemble=0.0, button_present=0.0, light=0.3, **held)
+        assert r.step().state.selected_goal == "G3"
+        events = list(r.step(light=1.0, human_present=1.0, helper_present=1.0).events)  # G3
+        refill = {"bricks_on_table": 2.0, "brick_to_assemble": 1.0}
+        if progress:  # it also put its brick in the assembly area (G9) as the bricks came
+            refill.update(piece_in_assembly_area=1.0)
+        events += r.step(**refill).events
+        events += [e for res in r.steps(2) for e in res.events]
+        events += r.step(holding=0.0, gripper_free=1.0, piece_in_gripper=0.0).events  # G8 available
+        return [(e.detail["src"], e.detail["dst"], e.detail["rule"]) for e in events if e.kind == "edge_learned"]
+
+    assert run(progress=False) == [("G8", "G3", "subgoal_earlier")]
+    assert ("G8", "G3", "subgoal_earlier") not in run(progress=True)
+
+
 def test_reachability_contexts_walk_the_chain_to_the_next_reachable_step():
     """With a reachability precondition on each goal of the chain, the most activated
     available goal is always the next step towards G7."""
