@@ -106,11 +106,6 @@ class Grasper:
             width = min(obj.size[0], obj.size[1])
             if not MIN_WIDTH <= width <= MAX_WIDTH or not self._between_fingers(side, obj):
                 continue
-            import numpy as np
-            base, ax, cl = self.robot.gripper_axis(side)
-            opos, _ = p.getBasePositionAndOrientation(obj.body, physicsClientId=self.robot.cid)
-            with open('/tmp/s8/grasp_dbg.txt', 'a') as f:
-                f.write(f"attach {obj.name} along {float(np.dot(np.array(opos) - base, ax)):.4f} across {float(np.dot(np.array(opos) - base, cl)):.4f} opening {self.robot.opening(side):.3f}\n")
             self._attach(side, obj.name, obj.body)
             return obj.name
         return None
