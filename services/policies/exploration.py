@@ -327,12 +327,6 @@ class Explorer:
             if swings(obs, act.arm, t, tz):
                 swung = True
                 continue  # another arm posture, near the table: the swing would sweep it
-            if not obs.holding and not obs.gripper_open and not obs.between_pads:
-                # exploration moves with open fingers, where the reflex can catch what comes
-                # between them (and the range prediction assumes it). Measured (bootstrap seeds
-                # 4 and 5, session 8): a push learner left them closed, and in 800 steps of
-                # exploring nothing was caught: no grasp effect, no grasp goal
-                act.gripper = "open"
             p = preds[int(k)]
             self.buffer.append(np.array([p["tool_x"], p["tool_y"], p["tool_z"]]
                                         + [p.get(n, 0.0) for n in self.cfg.variables]))

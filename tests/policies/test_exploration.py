@@ -148,18 +148,3 @@ def test_a_brick_waiting_in_the_assembly_area_is_left_alone(kin):
     at = [t for _ in range(5) for t in ex.candidates(obs)[: ex.cfg.candidates // 2]]
     assert all(np.linalg.norm(t[:2] - np.array([0.66, -0.16])) > 0.03 for t in at)
     assert over_results(obs, np.array([0.66, -0.16, TABLE_Z + 0.03]))
-
-
-def test_exploration_opens_fingers_left_closed(kin):
-    """Exploration moves with open fingers, where the reflex can catch what comes between
-    them (a push learner left them closed: 800 steps of exploring caught nothing); it leaves
-    a held piece to the reflex's put-down."""
-    ex = Explorer(kin, ExploreConfig(seed=2))
-    w = KinWorld(kin, [Obj("green_brick", [0.68, -0.20], size=[0.04, 0.04, 0.04])])
-    w.opening = 0.0
-    res = ex.step(w.observe())
-    assert res.phase == "explore" and res.action.gripper == "open", res
-    w.opening = 1.0
-    assert ex.step(w.observe()).action.gripper is None
-    w.opening, w.held = 0.0, w.objects[0]
-    assert ex.step(w.observe()).action.gripper is None
