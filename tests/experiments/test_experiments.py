@@ -128,20 +128,23 @@ def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) ->
 @pytest.mark.slow
 def test_bootstrap_learns_push_and_grasp_with_fig7_shapes(tmp_path: Path) -> None:
     """Issue 8 "bootstrap learns both skills" and issue 7's Fig. 7 ranking, on utility models
-    trained from the robot's own samples in the simulator (the run's LTM), over seeds 1-5:
-    at least 3 of them. Measured on the final code of session 7 (docs/experiments.md,
-    bootstrap, session 7): seeds 1, 4 and 5 learn both; the same code without 4be94a1's
-    learner change learns 2 of 5 (this test fails there)."""
+    trained from the robot's own samples in the simulator (the run's LTM), over seeds 1-10: a
+    floor at what the code of session 8 measured (docs/experiments.md, bootstrap, session 8),
+    with grasps that are pinches: push learned in 5 of 10, grasp in 7, both in 5 (1, 3, 6, 8,
+    9). Before the sim's grasp rules closed fingers pressed onto a brick counted as a grasp (58
+    of 122 grasps): both were learned in 7 of 10."""
     from experiments.bootstrap_report import bootstrap_summary
 
     exp = load_experiment(EXPERIMENTS["bootstrap"])
-    learned: dict[int, bool] = {}
-    for seed in range(1, 6):
+    push, grasp, both = set(), set(), set()
+    for seed in range(1, 11):
         result = run_experiment(exp, tmp_path / f"bs-{seed}", seed=seed, progress=False)
         assert result.complete, seed
         summary = bootstrap_summary(result.timeline.to_data(), tmp_path / f"bs-{seed}")
-        learned[seed] = bool(summary["push_learned"] and summary["grasp_learned"])
-    assert sum(learned.values()) >= 3, learned
+        push |= {seed} if summary["push_learned"] else set()
+        grasp |= {seed} if summary["grasp_learned"] else set()
+        both |= {seed} if summary["push_learned"] and summary["grasp_learned"] else set()
+    assert len(push) >= 5 and len(grasp) >= 7 and len(both) >= 5, (push, grasp, both)
 
 
 def test_short_sweep_runs_parallel_stacks_and_the_energy_order_decides_the_light(tmp_path: Path) -> None:
