@@ -26,8 +26,9 @@ once, so it counts from the next step, and written to LTM, so it survives a rest
    context conditions that reads none of ``self_vars`` may still have come to hold earlier in
    B's blocked period, with no goal of B's chain reached just before (``self_window``): then A
    is the most recent goal reached within ``subgoal_window`` steps before that condition rose
-   (and while B was blocked). The helper's refill (bricks on the table) came while the robot held a piece, and
-   B (G8) became available only when the robot put it down (Fig. 10 seeds 7 and 9, session 8).
+   (and while B was blocked). The helper's refill (bricks on the table) came while the robot
+   held a piece, and B (G8) became available only when the robot put it down (Fig. 10 seed 9,
+   session 8).
 2. Goals for a drive. When a drive of a kind in ``goal_drive_kinds`` is reduced while the
    robot was not pursuing a goal of that drive and no goal of that drive was reached in the
    last ``explain_window`` steps, the change of the percept that came with the reduction
