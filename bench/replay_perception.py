@@ -37,7 +37,6 @@ percept. The cognitive side never does (docs/contract.md); nothing here runs in 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -54,6 +53,7 @@ from motive import config as cfgmod
 from motive import keys as K
 from motive.messages import from_builtins
 from motive.recorder.ticks import wire_messages
+from motive.stack import load_stack, resolve
 from services.perception.config import Config
 from services.perception.percept import SCALARS, SIDES, Inputs, PerceptionCore
 
@@ -142,12 +142,12 @@ def run_settings(run_dir: Path | None) -> tuple[str | None, list[str]]:
     stack = run_dir / "configs" / "stack.json" if run_dir else None
     if stack is None or not stack.exists():
         return None, []
-    for svc in json.loads(stack.read_text()).get("services", []):
-        if svc.get("service") == "perception" and svc.get("enabled", True):
-            path = svc.get("config") or None
+    for entry in load_stack(stack).services:
+        if entry.service == "perception" and entry.enabled:
+            path = entry.config
             if path and not Path(path).is_absolute() and (run_dir / path).exists():
-                path = str(run_dir / path)
-            return path, list(svc.get("set", []))
+                return str(run_dir / path), list(entry.set)
+            return (resolve(path) if path else None), list(entry.set)
     return None, []
 
 

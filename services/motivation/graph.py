@@ -119,6 +119,11 @@ class StepView:
     def available(self) -> np.ndarray:
         return self.ok & ~self.achieved
 
+    @property
+    def values(self) -> np.ndarray:
+        """Every predicate and context expression's value this step (``graph.table`` indices)."""
+        return self._values
+
     def status(self, i: int) -> GoalStatus:
         reason = self._graph.reason(i, self._values, self._errors)
         if not reason and self.achieved[i]:

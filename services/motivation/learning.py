@@ -202,8 +202,10 @@ class Learner:
             self._note_rises(tick, graph, view)
             if tick - self.last_self_change > self.cfg.self_window:
                 out += self._subgoals(tick, graph, view, selected_before, blocked)
-            else:
-                out += self._subgoals(tick, graph, view, selected_before, blocked, earlier_only=True)
+            else:  # the unlocking is the robot's own doing: only an earlier condition teaches
+                unlocked = [view.ids[i] for i in view.unlocked() if blocked[i] >= self.cfg.min_blocked]
+                for b in graph.deepest(unlocked) if unlocked else []:
+                    out += self._earlier_edge(tick, b, int(blocked[view.index[b]]), graph)
         if self.cfg.goals and prev is not None:
             out += self._goals(tick, graph, reduced, selected_before, env, prev)
         return out
@@ -251,7 +253,7 @@ class Learner:
         each came to hold and whether the robot's progress explains it: a goal of that goal's
         chain reached in the last ``self_window`` steps (a brick put in the assembly area, G9,
         makes the next brick the one to assemble)."""
-        values = view._values
+        values = view.values
         self_vars = set(self.cfg.self_vars)
         progress = {g for t, g in self.recent if t >= tick - self.cfg.self_window}
         for gid, gi in view.index.items():
@@ -268,16 +270,16 @@ class Learner:
                 elif now != old[0]:
                     self._conds[(gid, k)] = (now, old[1], old[2])
 
-    def _earlier_rise(self, tick: int, b: str, blocked: int, graph: DriveGoalGraph) -> tuple[int, str] | None:
-        """(tick, A) for an unlocking of ``b`` that the robot completed itself: a condition of
-        ``b``'s context that reads no body state came to hold earlier in its blocked period,
-        unexplained by the robot's progress on ``b``'s chain, within ``subgoal_window`` steps
-        after A."""
+    def _earlier_edge(self, tick: int, b: str, blocked: int, graph: DriveGoalGraph) -> list[Learned]:
+        """The edge ``b`` -> A for an unlocking of ``b`` that the robot completed itself: a
+        condition of ``b``'s context that reads no body state came to hold earlier in its
+        blocked period, unexplained by the robot's progress on ``b``'s chain, within
+        ``subgoal_window`` steps after A was reached ([] if there is none)."""
         w = self.cfg.subgoal_window
         best: tuple[int, str] | None = None
         gi = graph.index.get(b)
         if gi is None:
-            return None
+            return []
         for k in range(len(graph.ctx_i[gi])):
             st = self._conds.get((b, k))
             if st is None or not st[0] or st[2] or not (tick - blocked < st[1] < tick):
@@ -291,20 +293,13 @@ class Learner:
             explained = a not in graph.goals or b in graph.descendants(a) | graph.ancestors(a)
             if not explained and (best is None or t_a > best[0]):
                 best = (t_a, a)
-        return best
+        return [] if best is None else [self._edge(b, best[1], best[0], tick, "subgoal_earlier")]
 
     def _subgoals(
         self, tick: int, graph: DriveGoalGraph, view: StepView, selected_before: str,
-        blocked: np.ndarray, earlier_only: bool = False,
+        blocked: np.ndarray,
     ) -> list[Learned]:
         out: list[Learned] = []
-        if earlier_only:
-            unlocked = [view.ids[i] for i in view.unlocked() if blocked[i] >= self.cfg.min_blocked]
-            for b in graph.deepest(unlocked) if unlocked else []:
-                found = self._earlier_rise(tick, b, int(blocked[view.index[b]]), graph)
-                if found is not None:
-                    out.append(self._edge(b, found[1], found[0], tick, "subgoal_earlier"))
-            return out
         recent = [(t, g) for t, g in self.recent if t >= tick - self.cfg.subgoal_window]
         if not recent:
             return out
@@ -324,9 +319,7 @@ class Learner:
             if selected_before and selected_before in graph.goals and graph.linked(selected_before, b):
                 # the robot was working on b's own chain: that explains it, unless a condition
                 # of b came to hold earlier without it
-                found = self._earlier_rise(tick, b, int(blocked[view.index[b]]), graph)
-                if found is not None:
-                    out.append(self._edge(b, found[1], found[0], tick, "subgoal_earlier"))
+                out += self._earlier_edge(tick, b, int(blocked[view.index[b]]), graph)
                 continue
             if t_a < tick - int(blocked[view.index[b]]):
                 continue  # A was reached before B got blocked: no evidence

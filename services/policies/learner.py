@@ -132,10 +132,10 @@ class UtilityLearner:
         object is only remembered (``pixels`` 0: the arm hides it from the ceiling camera)
         for more than ``trust_hidden`` ticks: its distance is then to where it was last
         seen, and the arm that hides it may have moved it. Measured (bootstrap seed 5,
-        session 7): a push made while the closing fingers hid the brick was seen only 12 ticks later, when the arm moved off; meanwhile
-        the learner crept at 6-17 mm/s around the remembered place, 6 cm from the brick, and
-        those states were labelled as the push's approach (the push model rated slow above
-        fast at contact)."""
+        session 7): a push made while the closing fingers hid the brick was seen only 12
+        ticks later, when the arm moved off; meanwhile the learner crept at 6-17 mm/s around
+        the remembered place, 6 cm from the brick, and those states were labelled as the
+        push's approach (the push model rated slow above fast at contact)."""
         if obs.holding:
             self._held_at = obs.tick
         if o is not None and getattr(o, "pixels", 1) > 0:

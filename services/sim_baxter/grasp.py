@@ -61,12 +61,12 @@ class Grasper:
         lj, rj = (r.joints[n].index for n in r.fingers[side])
         prefix = r.fingers[side][0][:2]
         ltip, rtip = r.link[f"{prefix}gripper_l_finger_tip"], r.link[f"{prefix}gripper_r_finger_tip"]
-        lpos = p.getLinkState(r.body, ltip, physicsClientId=r.cid)[0]
-        rpos = p.getLinkState(r.body, rtip, physicsClientId=r.cid)[0]
-        across = np.subtract(rpos, lpos)
-        across = across / max(1e-9, float(np.linalg.norm(across)))
         left, right = set(), set()
-        for cp in p.getContactPoints(bodyA=r.body, physicsClientId=r.cid):
+        contacts = p.getContactPoints(bodyA=r.body, physicsClientId=r.cid)
+        if not contacts:
+            return left, right
+        _, _, across = r.gripper_axis(side)  # the closing axis: the line between the fingers
+        for cp in contacts:
             if abs(float(np.dot(cp[7], across))) < PINCH_COS:
                 continue  # from above (tips on its top) or face-on (a push), not a pinch
             if cp[3] in (lj, ltip):

@@ -67,7 +67,8 @@ def test_operational_short_run_assembles_and_restores_the_light(tmp_path: Path) 
 # the budget, so this is one fixed trajectory to its last tick. Seed 1 with the learner of 4be94a1
 # (session 7) masters the grasp at 80 and the push at 314: at 240 its push model was still
 # slightly wrong in speed (fast - slow at contact -0.001), so the run goes to 330, with no early
-# stop (which would end on a tick that depends on the load). Before, with a stack that ticked on
+# stop (which would end on a tick that depends on the load). With session 8's grasp rules seed 1
+# masters the grasp at 81 and the push at 169. Before, with a stack that ticked on
 # for 1-6 ticks while it stopped, the models stored at the exit varied with the load.
 def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) -> None:
     exp = load_experiment(EXPERIMENTS["bootstrap"])
