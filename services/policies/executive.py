@@ -674,6 +674,13 @@ class Executive:
             action.gripper = "close"  # the reflex: close, and keep the arm still while closing
             action.arm, action.mode, action.tool_target = obs.q.copy(), "position", obs.tool.copy()
             self.reflex_closed = obs.tick
+        elif obs.between_pads and self.gripper_cmd == "close":
+            # wedged between closed fingers (brought down onto it), not held: let go, so that
+            # the reflex can close onto it. Measured (bootstrap seed 6, session 9): a green
+            # brick wedged so was carried 23 ticks, 20 cm and 8 cm up, and dropped out of the
+            # way of exploration; no grasp in the 600 ticks after
+            action.gripper = "open"
+            action.arm, action.mode, action.tool_target = obs.q.copy(), "position", obs.tool.copy()
 
     def _put_down(self, obs: Observation, action: Action) -> None:
         """Lower the held piece to the table (never let it fall from high), then open."""

@@ -5,9 +5,10 @@ A candidate is a gripper target over the table (random, within ``max_step`` of t
 low over the table more often than high, so that objects get touched by chance); a
 fraction (``object_fraction``) are aimed at perceived objects (not those in the storage
 area, the assembly area or the basket: the task's work): over one, or, from above it
-(within 10 cm, on a steep line), straight down to its middle (between the open fingers,
-where the close-gripper reflex may catch it; a kinematic prediction of the range sensor
-marks such a candidate, so it is novel while that state is rare). Low moves are straight (fine) steps, as the skills make them. Its
+(within 10 cm, on a steep line), straight down to its middle if the fingers can pinch it
+(between the open fingers, opened on the way if closed, where the close-gripper reflex may
+catch it; a kinematic prediction of the range sensor marks such a candidate, so it is novel
+while that state is rare). Low moves are straight (fine) steps, as the skills make them. Its
 predicted next state is kinematic: the tool at the target, the gripper speed of that
 motion, and the percept variables that follow from it (distance and bearing to the
 object in focus). Candidates are scored by the ``motivation/novelty`` queryable (the
@@ -63,6 +64,11 @@ class ExploreConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     # or, once the tool is over it, straight down between the open fingers; novelty decides
     # whether one of them is taken (states at an object are rare, so novel, until visited)
     object_fraction: float = 0.3
+    # the finger tips' gap closed and open (m, the sim's Baxter: services/sim_baxter/robot.py):
+    # "down onto it" candidates aim only at objects whose narrower side lies between, the ones
+    # the fingers can pinch; at a narrower one the reflex closed on nothing, at a wider one the
+    # fingers came down on its top (bootstrap seeds 4, 5 and 10, session 8: 800 steps, no grasp)
+    grip_width: list[float] = msgspec.field(default_factory=lambda: [0.026, 0.058])
     fine_below: float = 0.08  # m above the table: lower moves are straight (fine) steps
     max_step: float = 0.25  # m from the current tool position
     table_z: float = -0.18  # m, used until the Percept shows the table height
@@ -219,6 +225,11 @@ class Explorer:
         tops = [o.position[2] - o.size[2] for o in obs.objects() if o.size[2] > 0.005]
         return float(np.median(tops)) if tops else self.cfg.table_z
 
+    def fits_fingers(self, o: PerceivedObject) -> bool:
+        """The object's narrower side lies between the finger tips' closed and open gap."""
+        lo, hi = self.cfg.grip_width
+        return lo < min(float(o.size[0]), float(o.size[1])) < hi
+
     def candidates(self, obs: Observation) -> list[np.ndarray]:
         c, out = self.cfg, []
         tz = self.table_z(obs)
@@ -241,14 +252,15 @@ class Explorer:
         return out
 
     def _at_object(self, obs: Observation, o: PerceivedObject, tz: float) -> np.ndarray:
-        """A candidate at a perceived object: over it, or down onto it from above."""
+        """A candidate at a perceived object: over it, or down onto it from above (one the
+        fingers can pinch: :meth:`fits_fingers`)."""
         mid = object_middle(o)
         top = mid[2] + 0.5 * o.size[2]
         # down onto it from where the tool is, if that is above its top and near enough for
         # a steep line (within 10 cm); else over it
         xy = float(np.linalg.norm(obs.tool[:2] - mid[:2]))
         steep = xy < 0.10 and float(obs.tool[2]) > top + 0.5 * xy
-        if steep and self.rng.random() < 0.6:
+        if steep and self.fits_fingers(o) and self.rng.random() < 0.6:
             z = self.rng.uniform(max(mid[2], tz + 0.012), max(mid[2], tz + 0.012, float(obs.tool[2]) - 0.01))
             return np.array([mid[0], mid[1], z])
         t = np.array([mid[0] + self.rng.gauss(0.0, 0.01), mid[1] + self.rng.gauss(0.0, 0.01),
@@ -274,21 +286,36 @@ class Explorer:
         pred["tool_x"], pred["tool_y"], pred["tool_z"] = (float(v) for v in target)
         return pred
 
-    @staticmethod
-    def between_pads_at(obs: Observation, target: np.ndarray) -> bool:
-        """Kinematic prediction of the range sensor: with open fingers, the tool at ``target``
-        has an object between its pads if the target lies inside the object's footprint (its
-        middle within a third of its width) and below its top; a closed gripper has none."""
-        if not obs.gripper_open:
+    def between_pads_at(self, obs: Observation, target: np.ndarray) -> bool:
+        """Kinematic prediction of the range sensor: the tool at ``target`` has an object
+        between its pads if the target lies inside the object's footprint (its middle within a
+        third of its width) and below its top, and the fingers are open there (closed ones
+        are opened on the way down onto an object they can pinch: :meth:`opens_onto`)."""
+        o = self.object_at(obs, target)
+        return o is not None and (obs.gripper_open or (not obs.holding and self.fits_fingers(o)))
+
+    def opens_onto(self, obs: Observation, target: np.ndarray) -> bool:
+        """A move with closed fingers down onto an object they can pinch opens them: a push
+        learner leaves the fingers closed, and exploration then never brought open fingers
+        down onto the green brick (bootstrap seeds 4, 5 and 10, session 8). Opening them for
+        every move (1a70f65) turned exploration's pushes into reflex closings."""
+        if obs.gripper_open or obs.holding:
             return False
+        o = self.object_at(obs, target)
+        return o is not None and self.fits_fingers(o)
+
+    @staticmethod
+    def object_at(obs: Observation, target: np.ndarray) -> PerceivedObject | None:
+        """The perceived object whose footprint (its middle within a third of its width) holds
+        ``target`` below its top, if any."""
         for o in obs.objects():
             if o.size[2] <= 0.005:
                 continue
             mid = object_middle(o)
             if (float(np.linalg.norm(target[:2] - mid[:2])) < max(o.size[0], o.size[1]) / 3
                     and mid[2] - 0.5 * o.size[2] < target[2] < mid[2] + 0.5 * o.size[2]):
-                return True
-        return False
+                return o
+        return None
 
     def score(self, obs: Observation, preds: list[dict[str, float]]) -> tuple[np.ndarray, str]:
         names = list(self.cfg.variables)
@@ -321,7 +348,8 @@ class Explorer:
             # and sweeps what it passes in directions the check above did not see
             fine = min(float(obs.tool[2]), float(t[2])) < tz + self.cfg.fine_below
             try:
-                act = self.mover.move(obs, t, speed=self.cfg.speed, fine=fine)
+                act = self.mover.move(obs, t, speed=self.cfg.speed, fine=fine,
+                                      gripper="open" if self.opens_onto(obs, t) else None)
             except IKError:
                 continue
             if swings(obs, act.arm, t, tz):
@@ -335,7 +363,6 @@ class Explorer:
                                     "predicted": {n: p.get(n, 0.0) for n in self.cfg.variables}})
             return StepResult(act, "explore", "running", f"novelty {nov[int(k)]:.2f} ({source})")
         if swung:  # up to the ready pose, from where the posture can change safely
-            return StepResult(Action(arm=self.kin.ready.copy(), speed=self.cfg.speed,
-                                     tool_target=self.kin.ready_pos.copy()), "explore", "running",
+            return StepResult(self.mover.to_ready(obs, tz, speed=self.cfg.speed), "explore", "running",
                               "posture change: to the ready pose")
         return StepResult(Action(arm=obs.q.copy()), "explore", "running", "no reachable candidate")

@@ -357,8 +357,8 @@ class UtilityLearner:
 
     def _uncover(self, obs: Observation) -> Action:
         """Back to the ready pose (open), where the arm hides little of the table."""
-        return Action(arm=self.kin.ready.copy(), speed=0.5, tool_target=self.kin.ready_pos.copy(),
-                      gripper="open" if not obs.holding and not obs.gripper_open else None)
+        return self.mover.to_ready(obs, self.cfg.table_z, speed=0.5,
+                                   gripper="open" if not obs.holding and not obs.gripper_open else None)
 
     def store(self, knowledge: Any) -> None:
         """Put the model (with its curve) and its policy in LTM."""

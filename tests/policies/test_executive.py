@@ -6,7 +6,7 @@ import numpy as np
 
 from services.policies.executive import Executive, ExecutiveConfig
 from services.policies.exploration import ExploreConfig, local_novelty
-from services.policies.types import Observation
+from services.policies.types import Action, Observation
 from tests.policies.kinworld import KinWorld, Obj
 
 
@@ -120,3 +120,51 @@ def test_world_model_learning_after_the_ack_gives_the_same_errors(kin):
 
     deferred, inline = run(True), run(False)
     assert len(deferred) == 7 and deferred == inline
+
+
+def test_the_reflex_lets_go_of_a_piece_wedged_between_closed_fingers(kin):
+    """Closed fingers brought down onto a brick can wedge it between them: not held (no
+    pinch), yet carried along. The reflex opens them (arm still), and then closes onto it.
+    Bootstrap seed 6 (session 9): a green brick wedged so was carried 23 ticks and dropped
+    out of exploration's way; no grasp in the 600 ticks after."""
+    import msgspec
+
+    cfg = ExecutiveConfig(exploration_goals=["G1"])
+    ex = Executive(cfg, kin, None, None)
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20], size=[0.04, 0.04, 0.04])])
+    obs = w.observe()
+    ex.step(obs, "G1")
+    ex.gripper_cmd = "close"  # a push learner closed the fingers
+    q = kin.ik((0.70, -0.20, -0.16), seed=obs.q).q
+    w.q, w.tool, w.opening = q, kin.fk(q)[0], 0.3  # spread by the brick between them
+    obs = w.observe()
+    obs.range = msgspec.structs.replace(obs.range, object_between_pads=True)
+    assert obs.between_pads and not obs.gripper_open and not obs.holding
+    out = ex.step(obs, "G1")
+    assert out.action.gripper == "open" and np.allclose(out.action.arm, obs.q)
+    # nothing between them: closed fingers stay closed
+    ex.gripper_cmd = "close"
+    obs.range = msgspec.structs.replace(obs.range, object_between_pads=False)
+    assert ex.step(obs, "G1").action.gripper is None
+
+
+def test_to_the_ready_pose_from_low_goes_straight_up_first(kin):
+    """From low beside a brick the ready pose's joint motion swept it 3-24 cm (bootstrap seed
+    5, session 9); the way to the ready pose starts straight up."""
+    from services.policies.skills.base import Skill, SkillConfig
+    from tests.policies.kinworld import TABLE_Z
+
+    w = KinWorld(kin, [Obj("green_brick", [0.70, -0.20], size=[0.04, 0.04, 0.04])])
+    obs = w.observe()
+    low = np.array([0.70, -0.16, TABLE_Z + 0.015])
+    q = kin.ik(low, seed=obs.q).q
+    obs = w.advance(Action(arm=q))
+    mover = Skill(kin, SkillConfig(), {})
+    act = mover.to_ready(obs, TABLE_Z)
+    assert act.tool_target is not None and np.allclose(act.tool_target[:2], obs.tool[:2], atol=1e-6)
+    assert act.tool_target[2] > obs.tool[2] + 0.03
+    for _ in range(5):
+        act = mover.to_ready(obs, TABLE_Z)
+        obs = w.advance(act)
+    assert np.allclose(w.objects[0].xy, [0.70, -0.20])  # nothing swept
+    assert np.allclose(obs.q, kin.ready, atol=0.05)  # and then the ready pose

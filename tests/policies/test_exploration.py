@@ -148,3 +148,40 @@ def test_a_brick_waiting_in_the_assembly_area_is_left_alone(kin):
     at = [t for _ in range(5) for t in ex.candidates(obs)[: ex.cfg.candidates // 2]]
     assert all(np.linalg.norm(t[:2] - np.array([0.66, -0.16])) > 0.03 for t in at)
     assert over_results(obs, np.array([0.66, -0.16, TABLE_Z + 0.03]))
+
+
+def test_closed_fingers_open_on_the_way_down_onto_a_piece_they_can_pinch(kin):
+    """A push learner leaves the fingers closed; a move down onto a piece the fingers can pinch
+    (wider than their closed gap, narrower than their open one) opens them, and the range
+    sensor's prediction says so; a piece narrower than the closed gap is not aimed at from
+    above. Bootstrap seeds 4, 5 and 10 (session 8) never brought open fingers down onto the
+    green brick in 800 steps."""
+    green = Obj("green_brick", [0.68, -0.20], size=[0.04, 0.04, 0.04])
+    orange = Obj("orange_brick", [0.70, -0.05], size=[0.02, 0.02, 0.02])
+    w = KinWorld(kin, [green, orange])
+    obs = w.observe()
+    g, o = obs.objects()
+    gmid, omid = object_middle(g), object_middle(o)
+    q = kin.ik(gmid + np.array([0.0, 0.0, 0.05]), seed=obs.q).q
+    w.advance(Action(arm=q))
+    w.opening = 0.0  # closed (a push learner closed them)
+    obs = w.observe()
+    assert not obs.gripper_open
+    ex = Explorer(kin, ExploreConfig(seed=2))
+    assert ex.fits_fingers(g) and not ex.fits_fingers(o)
+    assert ex.opens_onto(obs, gmid) and ex.predict(obs, gmid)["object_between_pads"] == 1.0
+    assert not ex.opens_onto(obs, gmid + np.array([0.0, 0.0, 0.05]))  # above its top
+    assert not ex.opens_onto(obs, omid) and ex.predict(obs, omid)["object_between_pads"] == 0.0
+    # novelty that prefers "between the pads": the step goes down onto the green brick, opening
+    ex = Explorer(kin, ExploreConfig(seed=2), novelty=lambda names, rows: [
+        r[names.index("object_between_pads")] for r in rows])
+    res = ex.step(obs)
+    assert res.action.gripper == "open"
+    assert np.linalg.norm(res.action.tool_target[:2] - gmid[:2]) < 0.01
+    # from over the orange brick, no candidate goes down onto it: all stay above its top
+    q = kin.ik(omid + np.array([0.0, 0.0, 0.05]), seed=obs.q).q
+    w.advance(Action(arm=q))
+    obs = w.observe()
+    at = [t for _ in range(10) for t in ex.candidates(obs)
+          if np.linalg.norm(t[:2] - omid[:2]) < 0.015]
+    assert at and all(t[2] > o.position[2] for t in at)

@@ -46,6 +46,8 @@ class SkillConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     push_step: float = 0.05  # m of push per tick
     push_clearance: float = 0.05  # start a push this far behind the object's near face
     push_height: float = 0.01  # tool (fingertip) height above the table while pushing: contact low
+    # to the ready pose from lower than this above the table, straight up first (:meth:`Skill.to_ready`)
+    ready_lift: float = 0.10
     # the skills guided by the ceiling camera (grasp, put, push, press, show) cannot act below
     # this ambient light (perception's `light` estimate): they fail with "too dark". The
     # authors' code has the same rule (actions need more than 20 lux); it is what makes a
@@ -262,6 +264,21 @@ class Skill:
         if whole or self.arrived(obs):
             return self.success(act, reason)
         return self.running(act)
+
+    def to_ready(self, obs: Observation, table_z: float, gripper: str | None = None,
+                 speed: float | None = None) -> Action:
+        """Towards the ready pose; from low over the table (under ``ready_lift``) straight up
+        first. The ready pose's joint motion from low beside a brick swept it 3-24 cm, out of
+        the workspace (bootstrap seed 5, session 9: a push learner that lost sight of the
+        green brick next to its fingers, then exploration's posture changes)."""
+        speed = speed or self.cfg.speed
+        up = table_z + self.cfg.ready_lift
+        if float(obs.tool[2]) < up - 0.01:
+            try:
+                return self.move(obs, np.array([obs.tool[0], obs.tool[1], up]), gripper, speed=speed, fine=True)
+            except IKError:
+                pass  # no straight way up from here: the ready pose's own motion
+        return Action(arm=self.kin.ready.copy(), speed=speed, tool_target=self.kin.ready_pos.copy(), gripper=gripper)
 
     def hold(self, obs: Observation, gripper: str | None = None) -> Action:
         return Action(arm=obs.q.copy(), speed=self.cfg.speed, gripper=gripper, tool_target=obs.tool.copy())
