@@ -356,24 +356,44 @@ class ObjectMotion:
     since_holding (percepts since the holding sensor was last on: 0 = on now, 1000 if never;
     a piece the gripper lets go of moves by itself for a percept or two: it drops, and its
     blob shifts as the arm uncovers it).
+
+    An object missing from the previous percept (the arm hid it) is matched to its last
+    sighting within ``recall`` percepts: pushed, a small brick went under the arm and came
+    back in view 1-3 percepts later elsewhere; matching only successive percepts missed 3 of
+    the 7 pushes of the orange brick in 290 steps, and the push goal was dropped with 4
+    reaches (bootstrap seed 9, session 9). ``recall`` stays below the supply's refill delay
+    (15): a brick put down for one that fell off the table is not that one moved.
     """
 
     # things the gripper acts on (areas and the basket are places, not objects)
     near_classes = ("green_brick", "orange_brick", "button", "box", "assembled_piece")
 
-    def __init__(self, side: str = "right") -> None:
+    def __init__(self, side: str = "right", recall: int = 8) -> None:
         self.side = side
+        self.recall = recall
         self._prev: list[PerceivedObject] = []
+        self._gone: dict[int, tuple[PerceivedObject, int]] = {}  # track id -> (last sighting, percepts since)
         self._since_held = HELD_NEVER  # percepts since the holding sensor was last on
 
     def _match(self, o: PerceivedObject) -> PerceivedObject | None:
-        same = [q for q in self._prev if q.track_id == o.track_id and len(q.position) == len(o.position)]
-        if same:
-            return same[0]
-        cands = [q for q in self._prev if q.cls == o.cls and len(q.position) == len(o.position)]
-        if not cands:
-            return None
-        return min(cands, key=lambda q: (math.dist(q.position, o.position), q.track_id))
+        for pool in (self._prev, [q for q, _ in self._gone.values()]):
+            same = [q for q in pool if q.track_id == o.track_id and len(q.position) == len(o.position)]
+            if same:
+                return same[0]
+        for pool in (self._prev, [q for q, _ in self._gone.values()]):
+            cands = [q for q in pool if q.cls == o.cls and len(q.position) == len(o.position)]
+            if cands:
+                return min(cands, key=lambda q: (math.dist(q.position, o.position), q.track_id))
+        return None
+
+    def _remember_gone(self, p: Percept) -> None:
+        """Objects of the previous percept missing from this one, kept ``recall`` percepts."""
+        now = {o.track_id for o in p.objects}
+        self._gone = {tid: (q, n + 1) for tid, (q, n) in self._gone.items()
+                      if tid not in now and n + 1 <= self.recall}
+        for q in self._prev:
+            if q.track_id not in now:
+                self._gone[q.track_id] = (q, 1)
 
     def step(self, p: Percept) -> dict[str, Any]:
         moved: dict[int, tuple[float, PerceivedObject]] = {}
@@ -381,8 +401,10 @@ class ObjectMotion:
             q = self._match(o)
             if q is not None:
                 moved[o.track_id] = (math.dist(q.position, o.position), q)
+        self._remember_gone(p)
         self._prev = list(p.objects)
         if p.scalars.get("holding", 0.0) > 0.5:
+            self._gone = {}  # what the gripper carries and puts down moved by the robot's hand
             self._since_held = 0
         else:
             self._since_held = min(HELD_NEVER, self._since_held + 1)

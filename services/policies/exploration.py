@@ -70,6 +70,10 @@ class ExploreConfig(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     # fingers came down on its top (bootstrap seeds 4, 5 and 10, session 8: 800 steps, no grasp)
     grip_width: list[float] = msgspec.field(default_factory=lambda: [0.026, 0.058])
     fine_below: float = 0.08  # m above the table: lower moves are straight (fine) steps
+    # m: a move whose straight path stays this far above an object's top does not push it
+    # (pushes_outward); 3 cm kept exploration from a brick pushed past the middle (bootstrap
+    # seed 5, session 9: 600 steps, never within 5 cm of it)
+    pass_above: float = 0.015
     max_step: float = 0.25  # m from the current tool position
     table_z: float = -0.18  # m, used until the Percept shows the table height
     buffer: int = 20  # M of the local fallback buffer
@@ -339,7 +343,7 @@ class Explorer:
         nov, source = self.score(obs, preds)
         centre = self.cfg.centre()
         tops = results_tops(obs)
-        order = [k for k in np.argsort(-nov) if not pushes_outward(obs, cands[int(k)], centre)
+        order = [k for k in np.argsort(-nov) if not pushes_outward(obs, cands[int(k)], centre, clear=self.cfg.pass_above)
                  and not knocks_over(obs, cands[int(k)]) and not over_results(obs, cands[int(k)], tops=tops)]
         swung, tz = False, self.table_z(obs)
         for k in order[: self.cfg.max_ik]:  # bounded: a failing IK costs tens of ms

@@ -164,3 +164,37 @@ def test_a_goal_that_waited_for_another_gets_its_turn_before_it_is_dropped():
     # the push retired at its third reach (25); the grasp is dropped 30 steps after that, not
     # 30 after it was made (36, before this rule)
     assert dropped == [(25, push.id, True), (56, grasp.id, False)], dropped
+
+
+def test_an_object_the_arm_hid_while_pushing_it_has_moved_when_seen_again():
+    """Pushed, a small brick goes under the arm and comes back in view 1-3 percepts later
+    elsewhere: compared with its last sighting, it moved (bootstrap seed 9, session 9: 3 of 7
+    pushes of the orange brick were missed, and the push goal was dropped). Gone longer than
+    ``recall`` percepts, or while the gripper held something, it is not matched."""
+    def obj(tid, x, d=0.04):
+        return PerceivedObject(track_id=tid, cls="orange_brick", position=[x, 0.0, -0.17], size=[0.02, 0.02, 0.02],
+                               distance={"right": d}, angle={"right": 0.0}, pixels=100)
+
+    def percept(t, objs, holding=0.0):
+        return Percept(tick=t, stamp=float(t), scalars={"holding": holding}, objects=objs, humans=[])
+
+    om = ObjectMotion("right", recall=8)
+    om.step(percept(0, [obj(4, 0.70, d=0.05)]))
+    assert om.step(percept(1, []))["objects_moved"] == 0.0  # hidden
+    assert om.step(percept(2, []))["objects_moved"] == 0.0
+    out = om.step(percept(3, [obj(4, 0.75, d=0.20)]))  # back in view, 5 cm on
+    assert abs(out["objects_moved"] - 0.05) < 1e-9 and out["moved_class"] == "orange_brick"
+    assert out["moved_gripper_distance"] == 0.05  # the gripper's distance at its last sighting
+    # a new track id of the same class is the same brick seen again
+    om.step(percept(4, []))
+    assert abs(om.step(percept(5, [obj(9, 0.78)]))["objects_moved"] - 0.03) < 1e-9
+    # gone longer than recall: a brick that comes later is not that one moved
+    om.step(percept(6, []))
+    for t in range(7, 16):
+        om.step(percept(t, []))
+    assert om.step(percept(16, [obj(9, 0.60)]))["objects_moved"] == 0.0
+    # while the gripper holds something, what vanishes is not remembered
+    om.step(percept(17, [obj(9, 0.60)]))
+    om.step(percept(18, [], holding=1.0))
+    om.step(percept(19, []))
+    assert om.step(percept(20, [obj(9, 0.66)]))["objects_moved"] == 0.0

@@ -185,3 +185,21 @@ def test_closed_fingers_open_on_the_way_down_onto_a_piece_they_can_pinch(kin):
     at = [t for _ in range(10) for t in ex.candidates(obs)
           if np.linalg.norm(t[:2] - omid[:2]) < 0.015]
     assert at and all(t[2] > o.position[2] for t in at)
+
+
+def test_a_path_clear_above_a_brick_does_not_push_it(kin):
+    """A brick pushed past the middle of the workspace is reached from the middle's side over
+    its top: a straight path 2 cm above it does not push it (``pass_above`` 1.5 cm); 1 cm
+    above, or through it, may (bootstrap seed 5, session 9: with 3 cm exploration never came
+    within 5 cm of such a brick in 600 steps)."""
+    from services.policies.exploration import pushes_outward
+
+    cfg = ExploreConfig()
+    w = KinWorld(kin, [Obj("green_brick", [0.56, -0.15], size=[0.04, 0.04, 0.04])])  # past the middle
+    obs = w.observe()
+    top = obs.objects()[0].position[2]
+    for above, pushes in ((0.02, False), (0.01, True), (-0.02, True)):
+        q = kin.ik(np.array([0.68, -0.18, top + above]), seed=obs.q).q
+        o = w.advance(Action(arm=q))
+        target = np.array([0.56, -0.15, top + above])  # over it, away from the middle
+        assert pushes_outward(o, target, cfg.centre(), clear=cfg.pass_above) is pushes, above
