@@ -343,7 +343,8 @@ class Explorer:
         nov, source = self.score(obs, preds)
         centre = self.cfg.centre()
         tops = results_tops(obs)
-        order = [k for k in np.argsort(-nov) if not pushes_outward(obs, cands[int(k)], centre, clear=self.cfg.pass_above)
+        order = [k for k in np.argsort(-nov)
+                 if not pushes_outward(obs, cands[int(k)], centre, clear=self.cfg.pass_above)
                  and not knocks_over(obs, cands[int(k)]) and not over_results(obs, cands[int(k)], tops=tops)]
         swung, tz = False, self.table_z(obs)
         for k in order[: self.cfg.max_ik]:  # bounded: a failing IK costs tens of ms

@@ -130,10 +130,9 @@ def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) ->
 def test_bootstrap_learns_push_and_grasp_with_fig7_shapes(tmp_path: Path) -> None:
     """Issue 8 "bootstrap learns both skills" and issue 7's Fig. 7 ranking, on utility models
     trained from the robot's own samples in the simulator (the run's LTM), over seeds 1-10: a
-    floor at what the code of session 8 measured (docs/experiments.md, bootstrap, session 8),
-    with grasps that are pinches: push learned in 5 of 10, grasp in 7, both in 5 (1, 3, 6, 8,
-    9). Before the sim's grasp rules closed fingers pressed onto a brick counted as a grasp (58
-    of 122 grasps): both were learned in 7 of 10."""
+    floor at what the code of session 9 measured (docs/experiments.md, bootstrap, session 9):
+    push learned in 9 of 10, grasp in 9, both in 8 (all but 3: no push; 6: no grasp). Session
+    8's code, with grasps that are pinches: 5, 7 and 5."""
     from experiments.bootstrap_report import bootstrap_summary
 
     exp = load_experiment(EXPERIMENTS["bootstrap"])
@@ -145,7 +144,7 @@ def test_bootstrap_learns_push_and_grasp_with_fig7_shapes(tmp_path: Path) -> Non
         push |= {seed} if summary["push_learned"] else set()
         grasp |= {seed} if summary["grasp_learned"] else set()
         both |= {seed} if summary["push_learned"] and summary["grasp_learned"] else set()
-    assert len(push) >= 5 and len(grasp) >= 7 and len(both) >= 5, (push, grasp, both)
+    assert len(push) >= 9 and len(grasp) >= 9 and len(both) >= 8, (push, grasp, both)
 
 
 def test_short_sweep_runs_parallel_stacks_and_the_energy_order_decides_the_light(tmp_path: Path) -> None:
