@@ -127,6 +127,7 @@ def test_bootstrap_short_run_explores_and_makes_virtual_goals(tmp_path: Path) ->
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)  # ten runs of up to 800 steps, 1-3 min each; the default 300 s stopped it at seed 7
 def test_bootstrap_learns_push_and_grasp_with_fig7_shapes(tmp_path: Path) -> None:
     """Issue 8 "bootstrap learns both skills" and issue 7's Fig. 7 ranking, on utility models
     trained from the robot's own samples in the simulator (the run's LTM), over seeds 1-10: a
