@@ -375,12 +375,15 @@ class ObjectMotion:
         self._gone: dict[int, tuple[PerceivedObject, int]] = {}  # track id -> (last sighting, percepts since)
         self._since_held = HELD_NEVER  # percepts since the holding sensor was last on
 
-    def _match(self, o: PerceivedObject) -> PerceivedObject | None:
-        for pool in (self._prev, [q for q, _ in self._gone.values()]):
+    @staticmethod
+    def _match(o: PerceivedObject, pools: tuple[list[PerceivedObject], ...]) -> PerceivedObject | None:
+        """The same track in the previous percept, else its last sighting; else the nearest
+        object of its class in the previous percept, else among the last sightings."""
+        for pool in pools:
             same = [q for q in pool if q.track_id == o.track_id and len(q.position) == len(o.position)]
             if same:
                 return same[0]
-        for pool in (self._prev, [q for q, _ in self._gone.values()]):
+        for pool in pools:
             cands = [q for q in pool if q.cls == o.cls and len(q.position) == len(o.position)]
             if cands:
                 return min(cands, key=lambda q: (math.dist(q.position, o.position), q.track_id))
@@ -397,8 +400,9 @@ class ObjectMotion:
 
     def step(self, p: Percept) -> dict[str, Any]:
         moved: dict[int, tuple[float, PerceivedObject]] = {}
+        pools = (self._prev, [q for q, _ in self._gone.values()])
         for o in p.objects:
-            q = self._match(o)
+            q = self._match(o, pools)
             if q is not None:
                 moved[o.track_id] = (math.dist(q.position, o.position), q)
         self._remember_gone(p)

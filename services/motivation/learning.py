@@ -46,7 +46,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import msgspec
 import numpy as np
@@ -101,6 +101,15 @@ class Learned:
     detail: dict[str, str | float] = field(default_factory=dict)
 
 
+class Rise(NamedTuple):
+    """A context condition's value at the last step, the tick it last came to hold, and
+    whether the robot's progress on its goal's chain explains that."""
+
+    holds: bool
+    tick: int
+    explained: bool
+
+
 class Learner:
     def __init__(self, cfg: LearningConfig, drive_kinds: Mapping[str, str],
                  satisfied: Mapping[str, str] | None = None) -> None:
@@ -115,9 +124,7 @@ class Learner:
         self._blocked = np.zeros(0, dtype=np.int64)  # consecutive steps with the context false
         self.last_self_change = -(10**9)  # tick of the last change of the robot's body state
         self.trials: list[tuple[int, str, str]] = []  # (tick A reached, B, A) of learned edges B -> A
-        # (goal, context position) -> (value at the last step, tick it last came to hold and
-        # whether the robot's progress on that goal's chain explains it)
-        self._conds: dict[tuple[str, int], tuple[bool, int, bool]] = {}
+        self._conds: dict[tuple[str, int], Rise] = {}  # (goal, context position) -> its last rise
 
     def adopt(self, goals: list[Goal]) -> None:
         p = self.cfg.id_prefix
@@ -263,12 +270,12 @@ class Learner:
                 now = bool(values[ci])
                 old = self._conds.get((gid, k))
                 if old is None:
-                    self._conds[(gid, k)] = (now, -(10**9), False)
-                elif now and not old[0]:
+                    self._conds[(gid, k)] = Rise(now, -(10**9), False)
+                elif now and not old.holds:
                     explained = any(g == gid or graph.linked(g, gid) for g in progress)
-                    self._conds[(gid, k)] = (True, tick, explained)
-                elif now != old[0]:
-                    self._conds[(gid, k)] = (now, old[1], old[2])
+                    self._conds[(gid, k)] = Rise(True, tick, explained)
+                elif now != old.holds:
+                    self._conds[(gid, k)] = old._replace(holds=now)
 
     def _earlier_edge(self, tick: int, b: str, blocked: int, graph: DriveGoalGraph) -> list[Learned]:
         """The edge ``b`` -> A for an unlocking of ``b`` that the robot completed itself: a
@@ -282,9 +289,9 @@ class Learner:
             return []
         for k in range(len(graph.ctx_i[gi])):
             st = self._conds.get((b, k))
-            if st is None or not st[0] or st[2] or not (tick - blocked < st[1] < tick):
+            if st is None or not st.holds or st.explained or not (tick - blocked < st.tick < tick):
                 continue
-            rise = st[1]
+            rise = st.tick
             before = [(t, g) for t, g in self.recent if rise - w <= t <= rise and t >= tick - blocked and g != b]
             if not before:
                 continue

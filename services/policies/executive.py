@@ -670,17 +670,15 @@ class Executive:
                 action.gripper = "open"
                 self.reflex_closed = -1
             return
-        if obs.between_pads and obs.gripper_open:
-            action.gripper = "close"  # the reflex: close, and keep the arm still while closing
-            action.arm, action.mode, action.tool_target = obs.q.copy(), "position", obs.tool.copy()
-            self.reflex_closed = obs.tick
-        elif obs.between_pads and self.gripper_cmd == "close":
-            # wedged between closed fingers (brought down onto it), not held: let go, so that
-            # the reflex can close onto it. Measured (bootstrap seed 6, session 9): a green
-            # brick wedged so was carried 23 ticks, 20 cm and 8 cm up, and dropped out of the
-            # way of exploration; no grasp in the 600 ticks after
-            action.gripper = "open"
-            action.arm, action.mode, action.tool_target = obs.q.copy(), "position", obs.tool.copy()
+        # the reflex: something between open pads, close on it; between closed fingers and not
+        # held (wedged there, brought down onto it), let go, so that the reflex can close onto
+        # it. Measured (bootstrap seed 6, session 9): a green brick wedged so was carried 23
+        # ticks, 20 cm and 8 cm up, and dropped out of exploration's way; no grasp in 600 ticks
+        if obs.between_pads and (obs.gripper_open or self.gripper_cmd == "close"):
+            action.gripper = "close" if obs.gripper_open else "open"
+            action.arm, action.mode, action.tool_target = obs.q.copy(), "position", obs.tool.copy()  # still
+            if obs.gripper_open:
+                self.reflex_closed = obs.tick
 
     def _put_down(self, obs: Observation, action: Action) -> None:
         """Lower the held piece to the table (never let it fall from high), then open."""

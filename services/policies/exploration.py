@@ -295,8 +295,7 @@ class Explorer:
         between its pads if the target lies inside the object's footprint (its middle within a
         third of its width) and below its top, and the fingers are open there (closed ones
         are opened on the way down onto an object they can pinch: :meth:`opens_onto`)."""
-        o = self.object_at(obs, target)
-        return o is not None and (obs.gripper_open or (not obs.holding and self.fits_fingers(o)))
+        return (obs.gripper_open and self.object_at(obs, target) is not None) or self.opens_onto(obs, target)
 
     def opens_onto(self, obs: Observation, target: np.ndarray) -> bool:
         """A move with closed fingers down onto an object they can pinch opens them: a push

@@ -25,13 +25,12 @@ is not graspable.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pybullet as p
 
 from services.sim_baxter.robot import PAD_END, Robot
-from services.sim_baxter.world import World
+from services.sim_baxter.world import Obj, World
 
 MIN_WIDTH = 0.028  # m: narrowest object that can be grasped (closed tip gap 0.026 m)
 MAX_WIDTH = 0.056  # m: widest (open tip gap 0.058 m)
@@ -110,7 +109,7 @@ class Grasper:
             return obj.name
         return None
 
-    def _between_fingers(self, side: str, obj: Any) -> bool:
+    def _between_fingers(self, side: str, obj: Obj) -> bool:
         """Do the finger tips reach ``TIPS_DOWN`` or more below the piece's top (its centre
         less half its height along the approach axis)?"""
         base, approach, _ = self.robot.gripper_axis(side)
